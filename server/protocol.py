@@ -1,0 +1,269 @@
+"""Wire format of the lesson websocket (``/ws/{lesson_id}``), see docs/architecture.md §3.
+
+Incoming text is parsed into small frozen dataclasses; anything else raises
+:class:`ProtocolError`, which the session turns into one ``error`` message for that
+browser only. Outgoing messages go through :func:`encode`, which refuses to put a
+non-finite number on the wire: orjson would silently write ``NaN`` as ``null``, and a
+plot fed ``null`` draws a gap where the student should see a divergence report.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any, Final, Literal
+
+import numpy as np
+import orjson
+
+ErrorCode = Literal[
+    "too_large",  # message over Settings.max_message_bytes
+    "bad_json",  # not JSON text
+    "non_finite",  # NaN, Infinity or a number that overflows a double
+    "bad_message",  # JSON, but not an object with a string "type"
+    "unknown_type",  # "type" is not one of play/pause/reset/speed/set
+    "bad_value",  # a field has the wrong type or is missing
+    "out_of_range",  # a number outside the declared range, an option not offered
+    "unknown_control",  # "set" names a control the lesson does not declare
+    "rate_limited",  # more than Settings.max_messages_per_second
+    "rejected",  # the simulation refused a value the lesson allowed (ParameterError)
+    "diverged",  # "play" after a run diverged: reset first
+    "unknown_lesson",  # /ws/{id} with no such lesson
+    "broken_lesson",  # the lesson file does not load
+    "server_full",  # Settings.max_sessions reached
+]
+
+ORJSON_OPTIONS: Final = orjson.OPT_SERIALIZE_NUMPY
+
+
+class ProtocolError(Exception):
+    """A client message that is refused; becomes ``{type: "error", code, message, where}``.
+
+    ``where`` names the offending part: a field (``"value"``, ``"id"``, ``"type"``) or
+    ``"message"`` for the message as a whole.
+    """
+
+    def __init__(self, code: ErrorCode, message: str, where: str = "message") -> None:
+        super().__init__(message)
+        self.code: ErrorCode = code
+        self.message = message
+        self.where = where
+
+    def to_message(self) -> dict[str, str]:
+        """The ``error`` message sent to the browser."""
+        return {"type": "error", "code": self.code, "message": self.message, "where": self.where}
+
+
+@dataclass(frozen=True, slots=True)
+class Play:
+    """Start or resume real-time stepping."""
+
+
+@dataclass(frozen=True, slots=True)
+class Pause:
+    """Stop stepping; the state is kept."""
+
+
+@dataclass(frozen=True, slots=True)
+class Reset:
+    """Back to t = 0 with the same seed; control values are kept."""
+
+
+@dataclass(frozen=True, slots=True)
+class SetSpeed:
+    """Playback speed ``value`` [x real time], within Settings.min_speed..max_speed."""
+
+    value: float
+
+
+@dataclass(frozen=True, slots=True)
+class SetControl:
+    """Change the lesson control ``id`` to ``value`` (validated later, against the lesson)."""
+
+    id: str
+    value: bool | int | float | str
+
+
+ClientMessage = Play | Pause | Reset | SetSpeed | SetControl
+
+_SIMPLE: Final[dict[str, type[Play] | type[Pause] | type[Reset]]] = {
+    "play": Play,
+    "pause": Pause,
+    "reset": Reset,
+}
+_KNOWN_TYPES: Final = ("play", "pause", "reset", "speed", "set")
+
+
+def _contains_non_finite(value: Any) -> bool:
+    if isinstance(value, float):
+        return not math.isfinite(value)
+    if isinstance(value, dict):
+        return any(_contains_non_finite(v) for v in value.values())
+    if isinstance(value, list):
+        return any(_contains_non_finite(v) for v in value)
+    return False
+
+
+def _loads(raw: str | bytes) -> Any:
+    """Parse JSON text; say ``non_finite`` rather than ``bad_json`` where that is the cause."""
+    try:
+        return orjson.loads(raw)
+    except orjson.JSONDecodeError as exc:
+        # orjson refuses NaN/Infinity and overflowing numbers as invalid JSON. The
+        # permissive stdlib parser tells those apart from plain garbage, so the student's
+        # page can say what was wrong. Only reached on the error path, on <= 4 KiB.
+        try:
+            lenient = json.loads(raw)
+        except (ValueError, RecursionError):
+            raise ProtocolError("bad_json", f"not valid JSON: {exc}") from None
+        if _contains_non_finite(lenient):
+            raise ProtocolError(
+                "non_finite", "numbers must be finite (no NaN or Infinity)", "value"
+            ) from None
+        raise ProtocolError("bad_json", f"not valid JSON: {exc}") from None
+
+
+def _finite_number(value: Any, where: str) -> float:
+    # bool is an int subclass in Python; true is not a speed.
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ProtocolError("bad_value", f"{where} must be a number, not {value!r}", where)
+    number = float(value)
+    if not math.isfinite(number):
+        raise ProtocolError("non_finite", f"{where} must be finite, not {value!r}", where)
+    return number
+
+
+def parse_client_message(
+    raw: str | bytes,
+    *,
+    max_bytes: int = 4096,
+    min_speed: float = 0.25,
+    max_speed: float = 10.0,
+) -> ClientMessage:
+    """Parse one websocket text message from the browser.
+
+    Parameters
+    ----------
+    raw : the text (or bytes) as received.
+    max_bytes : largest accepted size [bytes, UTF-8].
+    min_speed, max_speed : accepted range of ``speed`` [x real time].
+
+    Raises
+    ------
+    ProtocolError : with the code of the first problem found.
+    """
+    size = len(raw.encode("utf-8", "surrogatepass")) if isinstance(raw, str) else len(raw)
+    if size > max_bytes:
+        raise ProtocolError("too_large", f"message is {size} bytes; the limit is {max_bytes}")
+    data = _loads(raw)
+    if not isinstance(data, dict):
+        raise ProtocolError("bad_message", "a message must be a JSON object with a 'type'")
+    kind = data.get("type")
+    if not isinstance(kind, str):
+        raise ProtocolError("bad_message", "a message needs a string 'type'", "type")
+    if kind in _SIMPLE:
+        return _SIMPLE[kind]()
+    if kind == "speed":
+        if "value" not in data:
+            raise ProtocolError("bad_value", "speed needs a 'value'", "value")
+        speed = _finite_number(data["value"], "value")
+        if not min_speed <= speed <= max_speed:
+            raise ProtocolError(
+                "out_of_range", f"speed must be within {min_speed}..{max_speed}, not {speed}", "value"
+            )
+        return SetSpeed(speed)
+    if kind == "set":
+        control_id = data.get("id")
+        if not isinstance(control_id, str) or not control_id:
+            raise ProtocolError("bad_value", "set needs a control 'id' (a string)", "id")
+        if "value" not in data:
+            raise ProtocolError("bad_value", f"set {control_id!r} needs a 'value'", "value")
+        value = data["value"]
+        if isinstance(value, bool | str):
+            return SetControl(control_id, value)
+        if isinstance(value, int | float):
+            _finite_number(value, "value")
+            return SetControl(control_id, value)
+        raise ProtocolError(
+            "bad_value", f"value must be a number, true/false or a string, not {value!r}", "value"
+        )
+    known = ", ".join(_KNOWN_TYPES)
+    raise ProtocolError("unknown_type", f"unknown message type {kind[:40]!r}; known: {known}", "type")
+
+
+class RateLimiter:
+    """At most ``limit`` messages in any window of ``window_s`` seconds (sliding window).
+
+    ``allow()`` is O(1) amortised; the deque never holds more than ``limit`` stamps, so a
+    flood costs no memory.
+    """
+
+    def __init__(self, limit: int, window_s: float = 1.0) -> None:
+        self.limit = limit
+        self.window_s = window_s
+        self._stamps: deque[float] = deque()
+        self._warned_until = -math.inf
+
+    def allow(self, now: float | None = None) -> bool:
+        """Count one message at ``now`` [s, monotonic]; False when over the limit."""
+        now = time.monotonic() if now is None else now
+        while self._stamps and now - self._stamps[0] >= self.window_s:
+            self._stamps.popleft()
+        if len(self._stamps) >= self.limit:
+            return False
+        self._stamps.append(now)
+        return True
+
+    def should_report(self, now: float | None = None) -> bool:
+        """True once per window while flooding: one ``rate_limited`` error per second,
+        not one per dropped message, so the server never amplifies a flood."""
+        now = time.monotonic() if now is None else now
+        if now < self._warned_until:
+            return False
+        self._warned_until = now + self.window_s
+        return True
+
+
+class NonFiniteError(ValueError):
+    """An outgoing message held NaN or infinity; it was not sent."""
+
+
+def _check_finite(value: Any, where: str) -> None:
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise NonFiniteError(f"non-finite number at {where}")
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            _check_finite(item, f"{where}.{key}")
+    elif isinstance(value, list | tuple):
+        for index, item in enumerate(value):
+            _check_finite(item, f"{where}[{index}]")
+    elif isinstance(value, np.ndarray):
+        if value.dtype.kind in "fc" and not np.isfinite(value).all():
+            raise NonFiniteError(f"non-finite number in array at {where}")
+    elif isinstance(value, np.floating) and not np.isfinite(value):
+        raise NonFiniteError(f"non-finite number at {where}")
+
+
+def encode(message: dict[str, Any]) -> bytes:
+    """JSON bytes of an outgoing message; raises NonFiniteError rather than send NaN/inf.
+
+    Arrays are written by orjson directly (C-contiguous float64 or int), which is what
+    keeps a frame for 100 clients cheap.
+    """
+    _check_finite(message, message.get("type", "message"))
+    return orjson.dumps(message, option=ORJSON_OPTIONS)
+
+
+def to_jsonable(value: Any) -> Any:
+    """A parameter value as JSON: numpy scalars to Python, arrays to (nested) lists."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    return value

@@ -1,0 +1,111 @@
+"""meshcat viewer commands for the 3D view of a session.
+
+The browser runs the meshcat viewer bundle (served from the installed ``meshcat``
+package) and feeds it the commands built here over the lesson websocket: one
+``set_object`` per body, once, then per frame only 16 floats per body.
+
+Scene tree: ``/adaptlab/<run>/<body>``. The first run is drawn solid; the others
+("ghosts") are semi-transparent so a comparison reads as one arm shadowed by others.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any, Protocol
+
+import meshcat.geometry as g
+import numpy as np
+from meshcat.commands import Delete, SetObject, SetProperty
+from meshcat.path import Path
+
+ROOT = "adaptlab"
+GHOST_OPACITY = 0.35
+"""Opacity of every run but the first: enough to follow, not enough to hide the first."""
+
+
+class BodyLike(Protocol):
+    """``sim.simulate.Body``: shape box (lx, ly, lz) | cylinder (radius, length along y)
+    | sphere (radius,); sizes [m]; colour 0xRRGGBB."""
+
+    name: str
+    shape: str
+    size: Sequence[float]
+    color: int
+
+
+def body_path(run: str, body: str) -> str:
+    """The meshcat path of one body of one run, e.g. ``/adaptlab/pd/link1``."""
+    return Path((ROOT, run, body)).lower()
+
+
+def _geometry(body: BodyLike) -> g.Geometry:
+    size = [float(s) for s in body.size]
+    if body.shape == "box":
+        return g.Box(size[:3])
+    if body.shape == "cylinder":
+        # meshcat (three.js) cylinders have their axis along y, as Body documents.
+        return g.Cylinder(height=size[1], radius=size[0])
+    if body.shape == "sphere":
+        return g.Sphere(size[0])
+    raise ValueError(f"body {body.name!r}: unknown shape {body.shape!r} (box|cylinder|sphere)")
+
+
+def _color(color: Any) -> int:
+    if isinstance(color, str):
+        return int(color.lstrip("#"), 16)
+    if isinstance(color, Sequence):
+        r, gr, b = (int(round(255 * float(c))) if float(c) <= 1 else int(c) for c in color[:3])
+        return (r << 16) | (gr << 8) | b
+    return int(color)
+
+
+def _plain(value: Any) -> Any:
+    """The lowered dict with every numpy value turned into Python (for orjson / JSON)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, bytes | bytearray):
+        raise TypeError("a scene command holds bytes; it cannot go out as JSON")
+    return value
+
+
+def scene_commands(runs: Mapping[str, Sequence[BodyLike]]) -> list[dict[str, Any]]:
+    """Viewer commands that (re)build the scene for ``runs`` {run name: bodies}.
+
+    The first run in ``runs`` is solid, the others are ghosts. Starts with a
+    ``delete`` of the whole subtree, so sending it again after a reset is idempotent.
+    """
+    commands: list[dict[str, Any]] = [Delete(Path((ROOT,))).lower()]
+    for index, (run, bodies) in enumerate(runs.items()):
+        ghost = index > 0
+        for body in bodies:
+            material = g.MeshLambertMaterial(
+                color=_color(body.color),
+                opacity=GHOST_OPACITY if ghost else 1.0,
+                # depthWrite off keeps a ghost from hiding the solid arm behind it.
+                transparent=ghost,
+                depthWrite=not ghost,
+            )
+            lowered = SetObject(_geometry(body), material, Path((ROOT, run, body.name))).lower()
+            commands.append(_plain(lowered))
+    # The viewer ships with a floor grid and axes; make sure both are on.
+    commands.append(SetProperty("visible", True, Path(("Grid",))).lower())
+    commands.append(SetProperty("visible", True, Path(("Axes",))).lower())
+    return commands
+
+
+def pose_paths(run: str, bodies: Sequence[BodyLike]) -> list[str]:
+    """Meshcat paths of ``bodies`` of ``run``, in the order of ``sim.body_poses()``."""
+    return [body_path(run, body.name) for body in bodies]
+
+
+def column_major(poses: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) world transforms -> (n, 16) C-contiguous, each row column-major
+    (three.js ``Matrix4.fromArray`` order, as meshcat's ``set_transform`` expects)."""
+    poses = np.asarray(poses, dtype=np.float64)
+    return np.ascontiguousarray(poses.transpose(0, 2, 1).reshape(poses.shape[0], 16))

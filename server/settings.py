@@ -1,0 +1,191 @@
+"""Server configuration, read from the environment with the prefix ``ADAPTLAB_``.
+
+Every field can be set as ``ADAPTLAB_<FIELD>`` (e.g. ``ADAPTLAB_FRAME_HZ=60``) or passed
+to :class:`Settings` directly; nothing here is created at import time, so tests build
+their own ``Settings(...)`` and hand it to :func:`server.app.create_app`.
+
+The validators refuse values that would let one browser hurt the others (huge messages,
+unbounded speeds, frame rates the scheduler cannot meet) or that point the static file
+routes at something that is not a directory.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+from pathlib import Path
+
+from pydantic import Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+"""The directory holding ``server/``, ``static/``, ``lessons/`` (the source tree or the
+installed site-packages, where ``lessons/`` and ``static/`` are absent unless shipped)."""
+
+
+def _installed_meshcat_dist() -> Path:
+    """The ``viewer/dist`` directory of the installed ``meshcat`` Python package.
+
+    The viewer bundle is served from there, never copied into the repository.
+    """
+    import meshcat  # imported lazily: only the path is needed
+
+    return Path(meshcat.__file__).resolve().parent / "viewer" / "dist"
+
+
+class Settings(BaseSettings):
+    """Everything the server can be told; SI units (seconds, hertz, bytes)."""
+
+    model_config = SettingsConfigDict(env_prefix="ADAPTLAB_", extra="forbid")
+
+    host: str = Field("127.0.0.1", description="Interface to bind; 0.0.0.0 for a classroom.")
+    port: int = Field(8000, ge=1, le=65535, description="TCP port for pages, API and websocket.")
+
+    lessons_dir: Path = Field(REPO_ROOT / "lessons", description="Directory of lesson *.yaml.")
+    schema_file: Path | None = Field(
+        None, description="Lesson JSON Schema; default <lessons_dir>/lesson.schema.json."
+    )
+    static_dir: Path = Field(REPO_ROOT / "static", description="Lesson pages (HTML, CSS, JS).")
+    node_modules_dir: Path = Field(
+        REPO_ROOT / "node_modules", description="npm install of package.json (uPlot, KaTeX, marked)."
+    )
+    meshcat_dist_dir: Path | None = Field(
+        None, description="meshcat viewer bundle; default: the installed meshcat package."
+    )
+
+    frame_hz: float = Field(30.0, description="Scheduler tick and frame rate [Hz].")
+    plot_hz: float = Field(100.0, description="Plot samples per simulated second [Hz].")
+    max_catchup_s: float = Field(
+        0.1,
+        description="Largest wall-clock gap [s] one tick makes up for; a longer stall is "
+        "dropped so a busy server slows the simulation down instead of bursting.",
+    )
+    min_speed: float = Field(0.25, description="Slowest allowed playback speed [x real time].")
+    max_speed: float = Field(10.0, description="Fastest allowed playback speed [x real time].")
+    start_playing: bool = Field(
+        True, description="A new session plays at once (False: waits for 'play')."
+    )
+
+    max_sessions: int = Field(200, ge=1, le=10_000, description="Concurrent websocket sessions.")
+    max_message_bytes: int = Field(4096, description="Largest accepted client message [bytes].")
+    max_messages_per_second: int = Field(50, description="Client messages per session per second.")
+    max_pending_samples_s: float = Field(
+        10.0,
+        description="Plot samples [simulated s] kept for a client that cannot keep up; older "
+        "samples are dropped first.",
+    )
+    sim_threads: int = Field(
+        1,
+        ge=1,
+        le=64,
+        description="Worker threads stepping simulations (a session always stays on one "
+        "thread). More than 1 only helps if the compiled core releases the GIL.",
+    )
+
+    max_run_duration_s: float = Field(120.0, description="Longest headless run [s].")
+    run_sample_hz: float = Field(1000.0, description="Default sample rate of a download [Hz].")
+
+    autostart_scheduler: bool = Field(
+        True,
+        description="Tick in real time. False: nothing steps until a test calls "
+        "app.state.hub.tick() (deterministic tests).",
+    )
+    gzip_min_bytes: int = Field(1000, ge=0, description="HTTP responses above this are gzipped.")
+
+    @field_validator("host")
+    @classmethod
+    def _host_is_an_address(cls, value: str) -> str:
+        # A hostname such as "localhost" is fine; an empty string or a URL is a mistake
+        # that uvicorn would otherwise interpret in surprising ways.
+        if value == "localhost":
+            return value
+        try:
+            ipaddress.ip_address(value)
+        except ValueError as exc:
+            raise ValueError(f"host must be an IP address or 'localhost', not {value!r}") from exc
+        return value
+
+    @field_validator("frame_hz")
+    @classmethod
+    def _frame_rate(cls, value: float) -> float:
+        if not 1.0 <= value <= 120.0:
+            raise ValueError(f"frame_hz must be within 1..120 Hz, not {value}")
+        return value
+
+    @field_validator("plot_hz")
+    @classmethod
+    def _plot_rate(cls, value: float) -> float:
+        if not 1.0 <= value <= 2000.0:
+            raise ValueError(f"plot_hz must be within 1..2000 Hz, not {value}")
+        return value
+
+    @field_validator("max_catchup_s")
+    @classmethod
+    def _catchup(cls, value: float) -> float:
+        if not 0.0 < value <= 1.0:
+            raise ValueError(f"max_catchup_s must be within (0, 1] s, not {value}")
+        return value
+
+    @field_validator("max_message_bytes")
+    @classmethod
+    def _message_size(cls, value: int) -> int:
+        # The protocol's largest legitimate message is a 'set' of a few dozen bytes;
+        # a larger limit only gives a flood more to parse.
+        if not 256 <= value <= 65536:
+            raise ValueError(f"max_message_bytes must be within 256..65536, not {value}")
+        return value
+
+    @field_validator("max_messages_per_second")
+    @classmethod
+    def _message_rate(cls, value: int) -> int:
+        if not 1 <= value <= 1000:
+            raise ValueError(f"max_messages_per_second must be within 1..1000, not {value}")
+        return value
+
+    @field_validator("max_pending_samples_s")
+    @classmethod
+    def _pending(cls, value: float) -> float:
+        if not 0.1 <= value <= 120.0:
+            raise ValueError(f"max_pending_samples_s must be within 0.1..120 s, not {value}")
+        return value
+
+    @field_validator("max_run_duration_s")
+    @classmethod
+    def _run_duration(cls, value: float) -> float:
+        if not 0.0 < value <= 3600.0:
+            raise ValueError(f"max_run_duration_s must be within (0, 3600] s, not {value}")
+        return value
+
+    @field_validator("run_sample_hz")
+    @classmethod
+    def _run_rate(cls, value: float) -> float:
+        if not 1.0 <= value <= 1e6:
+            raise ValueError(f"run_sample_hz must be within 1..1e6 Hz, not {value}")
+        return value
+
+    @field_validator("lessons_dir", "static_dir")
+    @classmethod
+    def _existing_directory(cls, value: Path) -> Path:
+        value = value.expanduser().resolve()
+        if not value.is_dir():
+            raise ValueError(f"{value} is not a directory")
+        return value
+
+    @field_validator("node_modules_dir", "meshcat_dist_dir")
+    @classmethod
+    def _resolved(cls, value: Path | None) -> Path | None:
+        # Not required to exist: without `npm ci` the pages load but the /vendor/ routes
+        # answer 404, which the catalogue page reports; the server itself still runs.
+        return None if value is None else value.expanduser().resolve()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Settings:
+        if not 0.0 < self.min_speed <= 1.0 <= self.max_speed <= 100.0:
+            raise ValueError(
+                f"speeds must satisfy 0 < min_speed <= 1 <= max_speed <= 100, "
+                f"not {self.min_speed}..{self.max_speed}"
+            )
+        if self.meshcat_dist_dir is None:
+            self.meshcat_dist_dir = _installed_meshcat_dist()
+        if self.schema_file is None:
+            self.schema_file = self.lessons_dir / "lesson.schema.json"
+        return self

@@ -1,0 +1,2 @@
+"""Numerics of the Adaptive Control Lab: plants, friction, approximators, controllers,
+references and the fixed-step closed loop. No web, no files, no globals."""

@@ -1,0 +1,1 @@
+"""Function approximators with their weights passed in, never hidden inside."""

@@ -1,0 +1,37 @@
+"""Filtered tracking error and PD control (Lewis convention; paper 000 eqs. (2.5)-(2.6)).
+
+    e = q_d - q   (desired minus actual),   r = e_dot + Lambda e,   tau_PD = Kv r
+
+With Lambda = diag(5, 5) and Kv = diag(20, 20) [P] this is Kp = Kv Lambda = 100 N m/rad
+and Kd = 20 N m s/rad per joint.  Gains are diagonal, given as (n,) vectors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def filtered_error(
+    q: np.ndarray,
+    qdot: np.ndarray,
+    q_d: np.ndarray,
+    qdot_d: np.ndarray,
+    lam: np.ndarray,
+    e: np.ndarray,
+    edot: np.ndarray,
+    r: np.ndarray,
+) -> None:
+    """e, e_dot, r : (n,) from measured q, qdot and the reference; lam : (n,) [1/s]."""
+    for i in range(q.shape[0]):
+        e[i] = q_d[i] - q[i]
+        edot[i] = qdot_d[i] - qdot[i]
+        r[i] = edot[i] + lam[i] * e[i]
+
+
+@njit(cache=True)
+def pd_torque(kv: np.ndarray, r: np.ndarray, tau: np.ndarray) -> None:
+    """tau = Kv r [N m]; kv : (n,) [N m s/rad]."""
+    for i in range(r.shape[0]):
+        tau[i] = kv[i] * r[i]

@@ -1,0 +1,130 @@
+"""NN friction-compensating controllers of paper 000 (Selmic & Lewis), Sec. 6.
+
+Control (6.18), with e = q_d - q and r = e_dot + Lambda e:
+
+    tau = W1^T sigma_bar(V1^T x_bar) + W2^T phi_bar(V2^T x_bar) + Kv r - v
+    v   = -Kz (||Z||_F + Zb) r                                   (6.25), optional
+    Z   = blockdiag(W1, W2, V1)                                  (6.13)
+
+Tuning, with scalar gains S, T, E times identity [A: SPEC 1(b)]:
+
+    dW1/dt = S sigma_bar r^T - S sigma' V1^T x_bar r^T - k S ||r|| W1    (6.27)
+    dV1/dt = T x_bar (sigma'^T W1 r)^T - k T ||r|| V1                     (6.28)
+    dW2/dt = E phi_bar r^T - k E ||r|| W2                                 (6.29)
+
+The standard NN (Lewis, Yesildirek & Liu 1996) is the same law without W2 (zero jump
+nodes).  NN input (2.9): x = [q, qdot, q_d, qdot_d, qddot_d] (10,) plus the bias 1.
+V1(0) ~ U(-1, 1) from the run's seed [A], W1(0) = W2(0) = 0 [P].
+
+``nn_control`` evaluates the control and the weight derivatives at one instant; the
+closed loop (sim/systems/arm_friction.py) integrates them with the plant.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from sim.approximators.jump_basis import jump_layer
+from sim.approximators.two_layer_nn import hidden_layer, output_layer
+
+
+@njit(cache=True)
+def nn_input(q, qdot, q_d, qdot_d, qddot_d, x_bar) -> None:
+    """x_bar = [1, q, qdot, q_d, qdot_d, qddot_d] (1 + 5n,), eq. (2.9)."""
+    n = q.shape[0]
+    x_bar[0] = 1.0
+    for i in range(n):
+        x_bar[1 + i] = q[i]
+        x_bar[1 + n + i] = qdot[i]
+        x_bar[1 + 2 * n + i] = q_d[i]
+        x_bar[1 + 3 * n + i] = qdot_d[i]
+        x_bar[1 + 4 * n + i] = qddot_d[i]
+
+
+@njit(cache=True)
+def nn_control(
+    x_bar: np.ndarray,
+    qdot: np.ndarray,
+    r: np.ndarray,
+    V1: np.ndarray,
+    W1: np.ndarray,
+    W2: np.ndarray,
+    n_jump: int,
+    two_sided: bool,
+    basis: int,
+    left_continuous: bool,
+    S: float,
+    T: float,
+    E: float,
+    k: float,
+    robust: bool,
+    Kz: float,
+    Zb: float,
+    f_hat: np.ndarray,
+    f_jump: np.ndarray,
+    v_robust: np.ndarray,
+    dW1: np.ndarray,
+    dV1: np.ndarray,
+    dW2: np.ndarray,
+    z: np.ndarray,
+    s: np.ndarray,
+    s_bar: np.ndarray,
+    phi_bar: np.ndarray,
+) -> None:
+    """NN part of (6.18) and the derivatives (6.27)-(6.29) at one instant.
+
+    Shapes: x_bar (n_in+1,), qdot (n,), r (n,), V1 (n_in+1, L), W1 (L+1, n),
+    W2 (rows, n); outputs f_hat, f_jump, v_robust (n,) [N m]; dW1, dV1, dW2 like the
+    weights [per s]; z, s (L,), s_bar (L+1,), phi_bar (rows,) are scratch.
+    f_hat is the whole network output, f_jump its jump-node part W2^T phi_bar.
+    """
+    n = r.shape[0]
+    L = V1.shape[1]
+    hidden_layer(V1, x_bar, z, s)
+    s_bar[0] = 1.0
+    for l in range(L):
+        s_bar[1 + l] = s[l]
+    output_layer(W1, s_bar, f_hat)
+    jump_layer(qdot, n_jump, two_sided, basis, left_continuous, phi_bar)
+    output_layer(W2, phi_bar, f_jump)
+    for i in range(n):
+        f_hat[i] += f_jump[i]
+
+    r_norm = 0.0
+    for i in range(n):
+        r_norm += r[i] * r[i]
+    r_norm = np.sqrt(r_norm)
+
+    if robust:
+        zf = np.sqrt(np.sum(W1 * W1) + np.sum(W2 * W2) + np.sum(V1 * V1))
+        for i in range(n):
+            v_robust[i] = -Kz * (zf + Zb) * r[i]
+    else:
+        for i in range(n):
+            v_robust[i] = 0.0
+
+    # (6.27): sigma' V1^T x_bar = (0, sigma_l (1 - sigma_l) z_l); sigma'^T W1 r : (L,).
+    for i in range(n):
+        dW1[0, i] = S * r[i] - k * S * r_norm * W1[0, i]
+    for l in range(L):
+        ds = s[l] * (1.0 - s[l])
+        a = s[l] - ds * z[l]
+        for i in range(n):
+            dW1[1 + l, i] = S * a * r[i] - k * S * r_norm * W1[1 + l, i]
+    # (6.28)
+    n1 = V1.shape[0]
+    for l in range(L):
+        ds = s[l] * (1.0 - s[l])
+        w_r = 0.0
+        for i in range(n):
+            w_r += W1[1 + l, i] * r[i]
+        g = ds * w_r
+        for j in range(n1):
+            dV1[j, l] = T * x_bar[j] * g - k * T * r_norm * V1[j, l]
+    # (6.29). Slots beyond n_jump hold phi = 0 and W2 = 0 (zeroed when the node count
+    # drops), so their derivative is 0 without a special case.
+    rows = W2.shape[0]
+    for l in range(rows):
+        for i in range(n):
+            dW2[l, i] = E * phi_bar[l] * r[i] - k * E * r_norm * W2[l, i]

@@ -1,0 +1,257 @@
+"""The closed loop: a fixed-step simulation of [plant state; controller state].
+
+``Simulation`` is what every closed loop of the lab is (docs/architecture.md, sec. 1):
+a subclass owns the states and one compiled stepping kernel and implements
+``_advance``; this base class keeps time, the signal layout, the table of live
+parameters, divergence reports and the batch entry point ``run``.
+
+Two ways in:
+  * batch: ``run(sim, duration) -> Result`` with time-major arrays;
+  * live: ``sim.step(n)`` advances n steps and returns their signal rows, and
+    ``sim.set(path, value)`` changes any parameter between two calls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+class ParameterError(ValueError):
+    """A parameter path that does not exist, or a value of the wrong kind or range."""
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One named signal: columns start:start+width of a step() block."""
+
+    name: str
+    width: int
+    unit: str
+    labels: tuple[str, ...]
+    start: int
+    doc: str = ""
+
+
+@dataclass
+class Parameter:
+    """A live-settable parameter. kind: float | int | bool | choice | vector."""
+
+    path: str
+    kind: str
+    get: Callable[[], Any]
+    put: Callable[[Any], None]
+    lo: float = -math.inf
+    hi: float = math.inf
+    unit: str = ""
+    doc: str = ""
+    choices: tuple[str, ...] = ()
+    width: int = 1
+
+    @property
+    def value(self) -> Any:
+        return self.get()
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """Why a run stopped: at time t [s], in plain words, and which setting to lower."""
+
+    t: float
+    message: str
+    advice: str
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body of the 3D view. shape: box (size = lx, ly, lz) | cylinder (radius,
+    length along y) | sphere (radius,); colour 0xRRGGBB; sizes [m]."""
+
+    name: str
+    shape: str
+    size: tuple[float, ...]
+    color: int
+
+
+@dataclass
+class Result:
+    """A batch run: t (T,) [s] and signals name -> (T, width), time-major, SI units."""
+
+    name: str
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    diverged: Divergence | None = None
+    units: dict[str, str] = field(default_factory=dict)
+
+
+class Simulation:
+    """Base of every closed loop. Subclasses set ``dt``, call ``_define_signals`` and
+    ``_add_parameter``, and implement ``_advance``, ``_restart``, ``body_poses``."""
+
+    bodies: list[Body]
+
+    def __init__(self, name: str, dt: float, seed: int) -> None:
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ParameterError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.name = name
+        self.dt = float(dt)
+        self.seed = int(seed)
+        self.steps_done = 0
+        self.diverged: Divergence | None = None
+        self.signals: dict[str, Signal] = {}
+        self.n_columns = 0
+        self._params: dict[str, Parameter] = {}
+        self.bodies = []
+
+    # -- layout ---------------------------------------------------------------------
+    def _define_signals(self, spec: list[tuple[str, int, str, tuple[str, ...], str]]) -> None:
+        """spec: (name, width, unit, labels, doc) in column order; "t" comes first."""
+        col = 0
+        for name, width, unit, labels, doc in [("t", 1, "s", ("t",), "time")] + spec:
+            self.signals[name] = Signal(name, width, unit, labels, col, doc)
+            col += width
+        self.n_columns = col
+
+    def _add_parameter(self, p: Parameter) -> None:
+        self._params[p.path] = p
+
+    # -- time -----------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Time of the current state [s] (an integer count of steps times dt)."""
+        return self.steps_done * self.dt
+
+    def step(self, n: int) -> np.ndarray:
+        """Advance n >= 0 steps; returns (k, n_columns) rows, k < n only on divergence."""
+        n = int(n)
+        if n < 0:
+            raise ParameterError(f"step count must be >= 0, got {n}")
+        if self.diverged is not None or n == 0:
+            return np.empty((0, self.n_columns))
+        out = np.empty((n, self.n_columns))
+        k, reason = self._advance(n, out)
+        self.steps_done += k
+        if k < n:
+            self.diverged = self._explain(reason, self.t)
+        return out[:k]
+
+    def reset(self) -> None:
+        """Back to t = 0 and the initial state with the same seed; parameters are kept."""
+        self.steps_done = 0
+        self.diverged = None
+        self._restart()
+
+    # -- parameters -----------------------------------------------------------------
+    def parameters(self) -> dict[str, Parameter]:
+        return dict(self._params)
+
+    def get(self, path: str) -> Any:
+        return self._lookup(path).get()
+
+    def set(self, path: str, value: Any) -> None:
+        """Validate ``value`` for ``path`` and apply it before the next step."""
+        p = self._lookup(path)
+        p.put(coerce(p, value))
+
+    def _lookup(self, path: str) -> Parameter:
+        try:
+            return self._params[path]
+        except KeyError:
+            near = ", ".join(sorted(k for k in self._params if k.split(".")[0] == path.split(".")[0]))
+            raise ParameterError(
+                f"{self.name}: no parameter {path!r}" + (f" (known here: {near})" if near else "")
+            ) from None
+
+    # -- to implement ---------------------------------------------------------------
+    def _advance(self, n: int, out: np.ndarray) -> tuple[int, int]:
+        """Advance up to n steps writing rows of ``out``; return (steps done, reason)."""
+        raise NotImplementedError
+
+    def _restart(self) -> None:
+        raise NotImplementedError
+
+    def _explain(self, reason: int, t: float) -> Divergence:
+        return Divergence(t, "the simulation produced a non-finite value", "reset and lower a gain")
+
+    def body_poses(self) -> np.ndarray:
+        """(n_bodies, 4, 4) world transforms of ``bodies`` for the current state."""
+        raise NotImplementedError
+
+
+def coerce(p: Parameter, value: Any) -> Any:
+    """Check a value against a parameter's kind and range; returns the clean value."""
+    where = p.path
+    if p.kind == "bool":
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, (int, float)) and value in (0, 1):
+            return bool(value)
+        raise ParameterError(f"{where}: expected true or false, got {value!r}")
+    if p.kind == "choice":
+        if not isinstance(value, str) or value not in p.choices:
+            raise ParameterError(f"{where}: expected one of {', '.join(p.choices)}, got {value!r}")
+        return value
+    if p.kind == "vector":
+        arr = np.asarray(value, dtype=np.float64) if _numeric(value) else None
+        if arr is None or arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != p.width):
+            raise ParameterError(f"{where}: expected a number or {p.width} numbers, got {value!r}")
+        arr = np.broadcast_to(arr, (p.width,)).copy()
+        _check_range(p, arr)
+        return arr
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where}: expected a number, got {value!r}")
+    if p.kind == "int":
+        if float(value) != int(value):
+            raise ParameterError(f"{where}: expected a whole number, got {value!r}")
+        value = int(value)
+    else:
+        value = float(value)
+    _check_range(p, np.asarray([value], dtype=float))
+    return value
+
+
+def _numeric(value: Any) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    return isinstance(value, (list, tuple, np.ndarray)) and all(
+        isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) for v in value
+    )
+
+
+def _check_range(p: Parameter, arr: np.ndarray) -> None:
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{p.path}: value must be finite, got {arr.tolist()}")
+    if np.any(arr < p.lo) or np.any(arr > p.hi):
+        unit = f" {p.unit}" if p.unit else ""
+        raise ParameterError(
+            f"{p.path}: {arr.tolist() if arr.size > 1 else arr[0]!r} is outside "
+            f"[{p.lo:g}, {p.hi:g}]{unit}"
+        )
+
+
+def run(sim: Simulation, duration: float, chunk: int = 20000) -> Result:
+    """Run ``sim`` from its current state for ``duration`` seconds (batch mode)."""
+    if not (duration >= 0 and math.isfinite(duration)):
+        raise ParameterError(f"duration must be >= 0 seconds, got {duration!r}")
+    n_total = int(round(duration / sim.dt))
+    blocks = []
+    done = 0
+    while done < n_total and sim.diverged is None:
+        block = sim.step(min(chunk, n_total - done))
+        blocks.append(block)
+        done += block.shape[0]
+    data = np.concatenate(blocks) if blocks else np.empty((0, sim.n_columns))
+    signals = {s.name: data[:, s.start : s.start + s.width] for s in sim.signals.values()}
+    return Result(
+        name=sim.name,
+        t=data[:, 0].copy(),
+        signals=signals,
+        diverged=sim.diverged,
+        units={s.name: s.unit for s in sim.signals.values()},
+    )

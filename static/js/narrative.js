@@ -1,0 +1,87 @@
+// The lesson's narrative: Markdown steps with $...$ and $$...$$ math, shown one
+// step at a time with previous/next buttons.
+//
+// Math is cut out *before* Markdown parsing and put back afterwards: otherwise
+// marked would read the `_` and `*` of LaTeX as emphasis and eat backslashes.
+// Both libraries are served from our own server (classrooms are offline).
+
+import { marked } from "/vendor/marked/marked.esm.js";
+import katex from "/vendor/katex/katex.mjs";
+
+// Code spans and fenced code blocks are left alone; "\$" is a literal dollar.
+const CODE = /(```[\s\S]*?```|~~~[\s\S]*?~~~|`[^`\n]*`)/;
+const MATH = /\$\$([\s\S]+?)\$\$|(?<!\\)\$((?:\\.|[^$\\\n])+?)\$/g;
+
+function renderMath(tex, displayMode) {
+  return katex.renderToString(tex.trim(), { displayMode, throwOnError: false, output: "htmlAndMathml" });
+}
+
+export function renderMarkdown(text) {
+  const rendered = [];
+  const protectedText = String(text ?? "")
+    .split(CODE)
+    .map((part, i) => {
+      if (i % 2 === 1) return part; // a code span/block
+      return part.replace(MATH, (m, display, inline) => {
+        rendered.push(display !== undefined ? renderMath(display, true) : renderMath(inline, false));
+        // A token with no Markdown meaning, restored after parsing.
+        return `KATEXMATHTOKEN${rendered.length - 1}END`;
+      });
+    })
+    .join("");
+  const html = marked.parse(protectedText, { async: false, gfm: true });
+  return html.replace(/KATEXMATHTOKEN(\d+)END/g, (m, i) => rendered[Number(i)]);
+}
+
+// A step is Markdown text, or an object {title, text|body|markdown|content}.
+function stepParts(step, index) {
+  if (typeof step === "string") return { title: null, text: step };
+  return {
+    title: step?.title ?? null,
+    text: step?.text ?? step?.body ?? step?.markdown ?? step?.content ?? "",
+  };
+}
+
+export class Narrative {
+  constructor(root) {
+    this.root = root;
+    this.body = root.querySelector("[data-role=step-body]");
+    this.counter = root.querySelector("[data-role=step-counter]");
+    this.prev = root.querySelector("[data-role=step-prev]");
+    this.next = root.querySelector("[data-role=step-next]");
+    this.steps = [];
+    this.index = 0;
+    this.prev.addEventListener("click", () => this.show(this.index - 1));
+    this.next.addEventListener("click", () => this.show(this.index + 1));
+  }
+
+  // Keep the student's place across a reconnect when the lesson is unchanged.
+  setSteps(steps) {
+    const keep = steps?.length === this.steps.length ? this.index : 0;
+    this.steps = (steps ?? []).map((s, i) => {
+      const { title, text } = stepParts(s, i);
+      return { title, html: renderMarkdown(text) };
+    });
+    this.show(keep);
+  }
+
+  show(i) {
+    const n = this.steps.length;
+    this.index = Math.max(0, Math.min(i, n - 1));
+    this.prev.disabled = this.index <= 0;
+    this.next.disabled = this.index >= n - 1;
+    this.counter.textContent = n ? `Step ${this.index + 1} of ${n}` : "";
+    this.body.replaceChildren();
+    if (!n) return;
+    const step = this.steps[this.index];
+    if (step.title) {
+      const h = document.createElement("h2");
+      h.textContent = step.title;
+      this.body.append(h);
+    }
+    const content = document.createElement("div");
+    content.innerHTML = step.html; // lesson text is written by the instructor
+    this.body.append(content);
+    this.body.dataset.step = String(this.index);
+  }
+}

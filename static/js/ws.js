@@ -1,0 +1,76 @@
+// Websocket connection to one lesson session, with automatic reconnect.
+//
+// The server owns the whole session state, so reconnecting is simple: open a
+// new socket, and the new `hello` it sends rebuilds the page. We only need to
+// tell the student that the link is down and retry with a growing delay, so a
+// restarting server is not hammered by every laptop in the classroom at once.
+
+const MIN_DELAY_MS = 500;
+const MAX_DELAY_MS = 10000;
+
+export function lessonSocketUrl(lessonId) {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  return `${scheme}://${location.host}/ws/${encodeURIComponent(lessonId)}`;
+}
+
+export class LessonConnection {
+  // handlers: {onMessage(msg), onOpen(), onLost(delayMs)}
+  constructor(url, handlers) {
+    this.url = url;
+    this.handlers = handlers;
+    this.socket = null;
+    this.delay = MIN_DELAY_MS;
+    this.timer = null;
+    this.closedByUs = false;
+  }
+
+  connect() {
+    this.timer = null;
+    const socket = new WebSocket(this.url);
+    this.socket = socket;
+    socket.addEventListener("open", () => {
+      this.delay = MIN_DELAY_MS;
+      this.handlers.onOpen?.();
+    });
+    socket.addEventListener("message", (ev) => {
+      let msg;
+      try {
+        msg = JSON.parse(ev.data);
+      } catch (err) {
+        console.warn("adaptlab: ignoring a non-JSON message", err);
+        return;
+      }
+      this.handlers.onMessage(msg);
+    });
+    // "error" is always followed by "close"; reconnect from one place only.
+    socket.addEventListener("close", () => {
+      if (this.socket !== socket || this.closedByUs) return;
+      this.socket = null;
+      this.scheduleReconnect();
+    });
+  }
+
+  scheduleReconnect() {
+    const delay = this.delay;
+    this.delay = Math.min(this.delay * 2, MAX_DELAY_MS);
+    this.handlers.onLost?.(delay);
+    this.timer = setTimeout(() => this.connect(), delay);
+  }
+
+  get isOpen() {
+    return this.socket !== null && this.socket.readyState === WebSocket.OPEN;
+  }
+
+  // Returns false when the message could not be sent (connection down).
+  send(msg) {
+    if (!this.isOpen) return false;
+    this.socket.send(JSON.stringify(msg));
+    return true;
+  }
+
+  close() {
+    this.closedByUs = true;
+    if (this.timer) clearTimeout(this.timer);
+    this.socket?.close();
+  }
+}
