@@ -73,6 +73,11 @@ class Settings(BaseSettings):
         description="Plot samples [simulated s] kept for a client that cannot keep up; older "
         "samples are dropped first.",
     )
+    tick_budget: float = Field(
+        0.6,
+        description="Share of each frame period a sim worker may spend stepping; beyond it "
+        "every session on that worker slows down by the same factor (frames stay on time).",
+    )
     sim_threads: int = Field(
         1,
         ge=1,
@@ -123,6 +128,14 @@ class Settings(BaseSettings):
     def _catchup(cls, value: float) -> float:
         if not 0.0 < value <= 1.0:
             raise ValueError(f"max_catchup_s must be within (0, 1] s, not {value}")
+        return value
+
+    @field_validator("tick_budget")
+    @classmethod
+    def _budget(cls, value: float) -> float:
+        # Above ~0.9 the worker has no slack left for commands and the frames go late.
+        if not 0.05 <= value <= 0.9:
+            raise ValueError(f"tick_budget must be within 0.05..0.9, not {value}")
         return value
 
     @field_validator("max_message_bytes")

@@ -231,14 +231,11 @@ export class ControlPanel {
     this.controls.get(msg.id)?.onAck(msg);
   }
 
-  // Find the control an `error` is about: named in `where`, or else the one
-  // whose change is still waiting for an answer. Returns false if none.
+  // Find the control an `error` is about: named by `where`, or else the one
+  // whose change is still waiting for an answer (the server's `where` usually
+  // names a field such as "value"). Returns false if none.
   onError(msg) {
-    const where = String(msg.where ?? "");
-    let target = this.controls.get(where);
-    if (!target && where) {
-      target = [...this.controls.values()].find((c) => where.includes(c.spec.id) || (c.spec.path && where.includes(c.spec.path)));
-    }
+    let target = this.controls.get(String(msg.where ?? ""));
     if (!target) {
       const recent = [...this.controls.values()].filter((c) => c.pendingSince && performance.now() - c.pendingSince < 3000);
       if (recent.length === 1) target = recent[0];

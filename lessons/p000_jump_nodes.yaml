@@ -1,0 +1,83 @@
+title: "Jump nodes: learning the friction jump"
+summary: >
+  Friction jumps at zero velocity. A network of smooth sigmoids can only round a jump off;
+  Selmic & Lewis add a few 'jump-approximation' nodes that can represent it. Toggle them
+  and watch the network's friction estimate and the error.
+paper: "000"
+steps:
+  - title: "1. Two networks, one arm"
+    text: |
+      The solid arm runs the **augmented NN** (10 sigmoids plus jump nodes), the ghost the
+      **standard NN** (10 sigmoids only). Both learn online from zero output weights,
+      with $\dot{\hat W}_1 = S\hat\sigma r^T - S\hat\sigma'\hat V_1^T x r^T - kS\|r\|\hat W_1$.
+  - title: "2. The jump basis"
+    text: |
+      A jump node of joint $j$ computes $\varphi_k(\dot q_j) = (1 - e^{-\dot q_j})^k$ for
+      $\dot q_j \ge 0$ and $0$ below. $\varphi_0$ is the unit step: the only node that can
+      carry the jump itself. Watch the plot **network's jump part** $W_2^T\varphi$: it
+      builds the holding torque the joint needs.
+  - title: "3. Switch the jump nodes off"
+    text: |
+      Slide **jump nodes per joint** to 0: the augmented NN becomes a standard NN and its
+      steady-state error grows back towards the ghost's. Slide it back to 3 and press
+      **reset** to see learning from scratch.
+  - title: "4. Learning rate of the jump layer"
+    text: |
+      Change **E**, the learning rate of $W_2$ in (6.29). Too small and the jump is learnt
+      slowly; very large rates make the weights ring. If the simulation diverges, the lab
+      pauses and tells you which setting to lower.
+experiment:
+  system: two_link_arm
+  reference: {kind: step, amplitude: [1.0, 1.0]}
+  controllers:
+    augmented_nn: {kind: nn, jump_nodes: 3}
+    standard_nn: {kind: nn, jump_nodes: 0}
+  dt: 0.001
+  duration: 10
+  seed: 0
+compare: [augmented_nn, standard_nn]
+controls:
+  - id: jump_nodes
+    label: Jump nodes per joint
+    path: controller.jump_nodes
+    target: augmented_nn
+    widget: slider
+    min: 0
+    max: 4
+    step: 1
+    help: "0 turns the augmented NN into a standard NN"
+  - id: two_sided
+    label: Two-sided jump nodes
+    path: controller.two_sided
+    target: augmented_nn
+    widget: toggle
+  - id: jump_basis
+    label: Jump basis
+    path: controller.jump_basis
+    target: augmented_nn
+    widget: select
+    options:
+      - {value: sigmoid_jump, label: "(1 - e^-x)^k  (4.22)"}
+      - {value: polynomial, label: "x^k / k!  (4.8)"}
+      - {value: sigmoid_ratio, label: "((1 - e^-x)/(1 + e^-x))^k  (4.46)"}
+      - {value: tanh, label: "tanh(x)^k  (4.47)"}
+  - id: learning_rate_e
+    label: Learning rate E of the jump layer
+    path: controller.E
+    target: augmented_nn
+    widget: slider
+    min: 0
+    max: 1000
+    step: 5
+  - id: learning_rate_s
+    label: Learning rate S (both networks)
+    path: controller.S
+    widget: slider
+    min: 0
+    max: 1000
+    step: 5
+plots:
+  - {id: error, title: "Position error", signals: [e], unit: rad}
+  - {id: friction, title: "True friction vs the network's jump part", signals: [f_friction, f_hat_jump], unit: "N m"}
+  - {id: estimate, title: "f(x) of (2.8) vs the network output", signals: [f_true, f_hat], unit: "N m"}
+  - {id: weights, title: "Weight norms", signals: [norm_W1, norm_W2, norm_V1]}

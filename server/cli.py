@@ -1,0 +1,152 @@
+"""The ``adaptlab`` command line.
+
+    adaptlab serve [--host H] [--port P] [--lessons DIR]   the lab on http://127.0.0.1:8000
+    adaptlab run LESSON.yaml [--controller NAME ...] [--set key.path=value ...]
+                 [--duration S] [--out FILE.csv|FILE.json]   headless, JSON summary per run
+    adaptlab check [PATH ...]                               validate lessons (exit 1 on error)
+    adaptlab approx                                         paper 000 Sec. 5.3 as JSON
+    adaptlab schema                                         regenerate lessons/lesson.schema.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+DEFAULT_LESSONS = Path(__file__).resolve().parents[1] / "lessons"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="adaptlab", description="Adaptive Control Lab")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("serve", help="start the lab server")
+    p.add_argument("--host", default=None, help="interface (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=None, help="port (default 8000)")
+    p.add_argument("--lessons", type=Path, default=None, help="lessons directory")
+
+    p = sub.add_parser("run", help="run a lesson's experiment headless")
+    p.add_argument("lesson", type=Path)
+    p.add_argument("--controller", action="append", default=None,
+                   help="controller name (repeatable); default: every controller")
+    p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="override a lesson key, e.g. experiment.controllers.augmented_nn.E=50")
+    p.add_argument("--duration", type=float, default=None, help="seconds (default: lesson's)")
+    p.add_argument("--out", type=Path, default=None, help="write every signal (.csv or .json)")
+
+    p = sub.add_parser("check", help="validate lesson files")
+    p.add_argument("paths", nargs="*", type=Path, help="files or directories (default lessons/)")
+
+    p = sub.add_parser("approx", help="paper 000 Sec. 5.3: approximating jump functions")
+    p.add_argument("--iterations", type=int, default=None)
+    p.add_argument("--seed", type=int, default=0)
+
+    sub.add_parser("schema", help="regenerate lessons/lesson.schema.json")
+
+    args = parser.parse_args(argv)
+    return {"serve": _serve, "run": _run, "check": _check, "approx": _approx,
+            "schema": _schema}[args.command](args)
+
+
+def _serve(args) -> int:
+    from server.app import run_server
+
+    run_server(host=args.host, port=args.port, lessons_dir=args.lessons)
+    return 0
+
+
+def _run(args) -> int:
+    from server.experiment import run_headless, summarize
+    from server.lesson import LessonError, load_lesson
+
+    try:
+        lesson = load_lesson(args.lesson, overrides=args.set)
+    except LessonError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    names = args.controller
+    if names:
+        missing = [n for n in names if n not in lesson.experiment.controllers]
+        if missing:
+            print(f"{args.lesson}: no controller {', '.join(missing)} (the lesson has "
+                  f"{', '.join(lesson.experiment.controllers)})", file=sys.stderr)
+            return 1
+    if args.duration is not None and not (0 < args.duration <= 3600):
+        print(f"--duration: expected seconds in (0, 3600], got {args.duration}", file=sys.stderr)
+        return 1
+    results = run_headless(lesson.experiment, names, args.duration)
+    for res in results.values():
+        print(json.dumps(summarize(res)))
+    if args.out:
+        write_signals(results, args.out)
+    return 0 if all(r.diverged is None for r in results.values()) else 2
+
+
+def write_signals(results, out: Path) -> None:
+    """Every signal of every run: JSON {run: {signal: (T, w) lists}} or a wide CSV with
+    columns run.signal[i] (rows are time steps; runs that stopped early leave blanks)."""
+    if out.suffix == ".json":
+        payload = {name: {"units": r.units, **{k: v.tolist() for k, v in r.signals.items()}}
+                   for name, r in results.items()}
+        out.write_text(json.dumps(payload))
+        return
+    header, columns = [], []
+    for name, r in results.items():
+        for sig, arr in r.signals.items():
+            for i in range(arr.shape[1]):
+                header.append(f"{name}.{sig}" + (f"[{i}]" if arr.shape[1] > 1 else ""))
+                columns.append(arr[:, i])
+    n = max((len(c) for c in columns), default=0)
+    with out.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for k in range(n):
+            w.writerow([repr(float(c[k])) if k < len(c) else "" for c in columns])
+
+
+def _check(args) -> int:
+    from server.experiment import check_against_simulations
+    from server.lesson import LessonError, load_lesson
+
+    paths = args.paths or [DEFAULT_LESSONS]
+    files: list[Path] = []
+    for p in paths:
+        files.extend(sorted(p.glob("*.yaml")) if p.is_dir() else [p])
+    n_bad = 0
+    for f in files:
+        try:
+            lesson = load_lesson(f)
+            issues = check_against_simulations(lesson, str(f))
+        except LessonError as exc:
+            issues = exc.issues
+        for issue in issues:
+            print(issue)
+        n_bad += bool(issues)
+        if not issues:
+            print(f"{f}: ok")
+    return 1 if n_bad or not files else 0
+
+
+def _approx(args) -> int:
+    from sim.approximators.jump_fit import paper_experiment
+
+    kwargs = {"seed": args.seed}
+    if args.iterations:
+        kwargs["iterations"] = args.iterations
+    print(json.dumps(paper_experiment(**kwargs), indent=2))
+    return 0
+
+
+def _schema(args) -> int:
+    from server.lesson import SCHEMA_PATH, write_schema
+
+    write_schema()
+    print(f"wrote {SCHEMA_PATH}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
