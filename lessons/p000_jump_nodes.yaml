@@ -65,17 +65,19 @@ controls:
     label: Learning rate E of the jump layer
     path: controller.E
     target: augmented_nn
-    widget: slider
+    widget: number
     min: 0
-    max: 1000
+    max: 1000000
     step: 5
+    help: "the paper uses 35; try 100000 to see what an unstable learning rate does"
   - id: learning_rate_s
     label: Learning rate S (both networks)
     path: controller.S
-    widget: slider
+    widget: number
     min: 0
-    max: 1000
+    max: 1000000
     step: 5
+    help: "the paper uses 10"
 plots:
   - {id: error, title: "Position error", signals: [e], unit: rad}
   - {id: friction, title: "True friction vs the network's jump part", signals: [f_friction, f_hat_jump], unit: "N m"}

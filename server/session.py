@@ -182,6 +182,7 @@ class Outbox:
                 message["samples"] = _merge_samples(
                     self._frame["samples"], message["samples"], self.max_rows
                 )
+                message["poses"] = {**self._frame["poses"], **message["poses"]}
             self._frame = message
         else:
             if message["type"] == "scene":
@@ -286,6 +287,7 @@ class Session:
         self.cost_per_step = 0.0  # EMA of wall seconds per step of *all* runs
         self.divergence: Message | None = None
         self.pending: deque[_Command] = deque()
+        self._sent_poses: dict[str, np.ndarray] = {}
         self.max_rows = max(1, int(settings.max_pending_samples_s * settings.plot_hz))
 
     # -- description -------------------------------------------------------------------
@@ -297,7 +299,7 @@ class Session:
             infos.append(
                 RunInfo(
                     name=name,
-                    label=str(meta.get("label") or name),
+                    label=str(meta.get("label") or _run_label(name)),
                     color=str(meta.get("color") or RUN_COLORS[index % len(RUN_COLORS)]),
                     ghost=index > 0,
                     signals=[s for s in wanted.get(name, []) if s in sim.signals],
@@ -449,6 +451,7 @@ class Session:
         elif command.kind == "reset":
             for sim in self.sims.values():
                 sim.reset()
+            self._sent_poses.clear()
             self.rows_done = 0
             self.carry = 0.0
             self.last_wall = now
@@ -545,11 +548,18 @@ class Session:
                     )
                     for name in run.signals
                 }
+        # Only the poses that changed since the last frame: the viewer keeps the others
+        # (a pedestal never moves, a paused arm neither), and a reset clears the memory.
         poses: dict[str, np.ndarray] = {}
         for run, sim in self.sims.items():
             matrices = scene.column_major(sim.body_poses())
-            if np.isfinite(matrices).all():  # a diverged arm keeps its last drawn pose
-                poses.update(zip(self.paths[run], matrices, strict=True))
+            if not np.isfinite(matrices).all():  # a diverged arm keeps its last drawn pose
+                continue
+            for path, matrix in zip(self.paths[run], matrices, strict=True):
+                last = self._sent_poses.get(path)
+                if last is None or not np.array_equal(last, matrix):
+                    poses[path] = matrix
+                    self._sent_poses[path] = matrix
         return {
             "type": "frame",
             "seq": self.seq,
@@ -567,6 +577,12 @@ def _finite_prefix(block: np.ndarray) -> int:
         return block.shape[0]
     bad = ~np.isfinite(block).all(axis=1)
     return int(np.argmax(bad)) if bad.any() else block.shape[0]
+
+
+def _run_label(name: str) -> str:
+    """``augmented_nn`` -> ``augmented NN``: a readable legend when the lesson has none."""
+    acronyms = {"nn", "pd", "pid", "ct", "rbf", "fls", "sm", "flc", "annc", "ansmc"}
+    return " ".join(w.upper() if w in acronyms else w for w in name.split("_"))
 
 
 def _dump(value: Any) -> Any:
@@ -659,7 +675,7 @@ class Hub:
         if self._loop is None:
             self.start()
         worker = self.workers[next(self._next_worker)]
-        names = list(getattr(lesson, "compare", None) or []) or None
+        names = list(getattr(lesson, "runs", None) or getattr(lesson, "compare", None) or []) or None
         session_id = uuid.uuid4().hex[:12]
 
         def create() -> tuple[Session, list[Message]]:

@@ -313,12 +313,12 @@ class ArmFrictionSimulation(Simulation):
     def _explain(self, reason: int, t: float) -> Divergence:
         lower = "the learning rates S, T and E" if self._p[_P_KIND] > 0.5 else "the gain Kv"
         if reason == WEIGHTS:
-            return Divergence(t, f"The network weights grew without bound at t = {t:.2f} s.",
+            return Divergence(t, f"The network weights grew without bound at t = {t:.3f} s.",
                               f"Reset, then lower {lower}.")
         if reason == TOO_FAST:
-            return Divergence(t, f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {t:.2f} s: "
+            return Divergence(t, f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {t:.3f} s: "
                               "the loop is unstable.", f"Reset, then lower {lower} or Kv.")
-        return Divergence(t, f"The simulation produced a non-finite number at t = {t:.2f} s.",
+        return Divergence(t, f"The simulation produced a non-finite number at t = {t:.3f} s.",
                           f"Reset, then lower {lower}.")
 
     # -- parameters -----------------------------------------------------------------
@@ -337,9 +337,9 @@ class ArmFrictionSimulation(Simulation):
 
         vec(_P_KV, "controller.Kv", 0.0, 1e4, "N m s/rad", "PD gain Kv (2.10)")
         vec(_P_LAM, "controller.Lambda", 0.0, 1e3, "1/s", "filtered-error gain Lambda (2.6)")
-        slot(_P_S, "controller.S", 0.0, 1e4, "", "learning rate S of W1 (6.27)")
-        slot(_P_T, "controller.T", 0.0, 1e4, "", "learning rate T of V1 (6.28)")
-        slot(_P_E, "controller.E", 0.0, 1e4, "", "learning rate E of W2 (6.29)")
+        slot(_P_S, "controller.S", 0.0, 1e6, "", "learning rate S of W1 (6.27)")
+        slot(_P_T, "controller.T", 0.0, 1e6, "", "learning rate T of V1 (6.28)")
+        slot(_P_E, "controller.E", 0.0, 1e6, "", "learning rate E of W2 (6.29)")
         slot(_P_K, "controller.k", 0.0, 10.0, "", "e-modification gain k")
         slot(_P_KZ, "controller.Kz", 0.0, 100.0, "", "robust gain Kz (6.25)")
         slot(_P_ZB, "controller.Zb", 0.0, 1e4, "", "weight bound Zb (6.25)")

@@ -71,7 +71,16 @@ class Control {
     this.status.className = "control-status";
     this.status.id = `${id}-status`;
     this.status.setAttribute("aria-live", "polite");
-    this.input.setAttribute("aria-describedby", this.status.id);
+    // The instructor's hint (`help`), visible and read out with the control.
+    const hintText = spec.help ?? spec.doc;
+    this.hint = null;
+    if (hintText) {
+      this.hint = document.createElement("div");
+      this.hint.className = "control-help";
+      this.hint.id = `${id}-help`;
+      this.hint.textContent = hintText;
+    }
+    this.input.setAttribute("aria-describedby", [this.hint?.id, this.status.id].filter(Boolean).join(" "));
 
     const row = document.createElement("div");
     row.className = "control-row";
@@ -80,9 +89,10 @@ class Control {
     } else {
       row.append(this.input, this.display);
     }
-    if (spec.widget === "toggle") this.root.append(row, this.status);
-    else this.root.append(label, row, this.status);
-    if (spec.doc) this.root.title = spec.doc;
+    if (spec.widget === "toggle") this.root.append(row);
+    else this.root.append(label, row);
+    if (this.hint) this.root.append(this.hint);
+    this.root.append(this.status);
 
     this.setWidgetValue(spec.value);
     this.showDisplay();

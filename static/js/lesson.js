@@ -100,6 +100,12 @@ function onFrame(msg) {
   transport.setSpeed(msg.speed);
 }
 
+// Keep the recent messages for tests, without growing for a whole lesson.
+function remember(list, msg) {
+  list.push(msg);
+  if (list.length > 200) list.splice(0, list.length - 200);
+}
+
 function onMessage(msg) {
   switch (msg.type) {
     case "hello":
@@ -112,11 +118,11 @@ function onMessage(msg) {
       onFrame(msg);
       break;
     case "ack":
-      stats.acks.push(msg);
+      remember(stats.acks, msg);
       controls.onAck(msg);
       break;
     case "error":
-      stats.errors.push(msg);
+      remember(stats.errors, msg);
       if (!controls.onError(msg)) showStatus(`The server refused a request: ${msg.message ?? msg.code}`, "error");
       break;
     case "diverged":
@@ -136,6 +142,7 @@ const connection = new LessonConnection(lessonSocketUrl(lessonId), {
   onLost(delayMs) {
     stats.connected = false;
     banners.connection.hidden = false;
+    showStatus("Not connected: changes cannot be sent until the connection is back.", "error");
     banners.connection.querySelector("[data-role=detail]").textContent =
       `Next attempt in ${(delayMs / 1000).toFixed(1)} s.`;
   },

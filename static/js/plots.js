@@ -63,6 +63,8 @@ class LivePlot {
           console.warn(`adaptlab: plot ${spec.id} asks for unknown signal ${name}`);
           continue;
         }
+        // hello.signals[name].runs says which runs have this signal (a PD run has no f_hat).
+        if (Array.isArray(info.runs) && !info.runs.includes(run.name)) continue;
         const cols = col === null ? [...Array(info.width ?? 1).keys()] : [col];
         for (const c of cols) {
           const label = columnLabel(name, info, c);
@@ -70,9 +72,10 @@ class LivePlot {
           uSeries.push({
             label: manyRuns ? `${run.label ?? run.name}: ${label}` : label,
             stroke: cssColour(run.color),
-            width: run.ghost ? 1 : 1.75,
+            // Ghost runs are see-through in 3D; on a plot they only get a thinner line,
+            // a faded curve would be hard to compare.
+            width: run.ghost ? 1.25 : 1.75,
             dash: DASHES[k % DASHES.length],
-            alpha: run.ghost ? 0.5 : 1,
             spanGaps: false,
             value: (u, v) => (v == null ? "–" : Number(v).toPrecision(4)),
           });
@@ -184,6 +187,12 @@ export class PlotPanel {
       swatch.className = "swatch" + (run.ghost ? " ghost" : "");
       swatch.style.background = cssColour(run.color);
       item.append(swatch, document.createTextNode(run.label ?? run.name));
+      if (run.ghost) {
+        const note = document.createElement("span");
+        note.className = "muted";
+        note.textContent = "(ghost in 3D)";
+        item.append(note);
+      }
       this.legend.append(item);
     }
   }

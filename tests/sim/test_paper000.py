@@ -1,0 +1,131 @@
+"""Paper 000's headline claims and the behaviour of the live closed loop."""
+
+import numpy as np
+import pytest
+
+from server.experiment import build_simulations, run_headless, summarize
+from server.lesson import load_lesson
+from sim.simulate import ParameterError, run
+from sim.systems.arm_friction import ArmFrictionSimulation, ControllerConfig
+
+SEEDS = range(10)
+
+
+def _summaries(lesson_file, seed):
+    lesson = load_lesson(lesson_file, overrides=[f"experiment.seed={seed}"])
+    return {n: summarize(r) for n, r in run_headless(lesson.experiment).items()}
+
+
+@pytest.fixture(scope="module")
+def step_runs(lessons_dir):
+    return {seed: _summaries(lessons_dir / "p000_step.yaml", seed) for seed in SEEDS}
+
+
+def test_step_whole_run_ordering_every_seed(step_runs):
+    for seed, s in step_runs.items():
+        pd, std, aug = (np.array(s[n]["rms_error"]) for n in ("pd", "standard_nn", "augmented_nn"))
+        assert np.all(pd > 2 * std), f"seed {seed}: PD RMS {pd} not >> standard NN {std}"
+        assert np.all(std > aug), f"seed {seed}: standard NN RMS {std} not > augmented {aug}"
+
+
+def test_step_last_two_seconds_ordering(step_runs):
+    """PD >> standard > augmented on the last 2 s, per joint.
+
+    Per seed the ordering holds on both joints for 9 of seeds 0-9; on seed 3 the standard
+    net happens to stick closer to the target on joint 2 (0.0020 vs 0.0039 rad). So we
+    assert: every seed PD >> both NNs, at least 8 of 10 seeds the full ordering, and the
+    mean over seeds on each joint lower for the augmented net by at least 2x.
+    """
+    key = "rms_error_last_2s"
+    ok = 0
+    std_all, aug_all = [], []
+    for seed, s in step_runs.items():
+        pd, std, aug = (np.array(s[n][key]) for n in ("pd", "standard_nn", "augmented_nn"))
+        assert np.all(pd > 5 * std) and np.all(pd > 5 * aug), f"seed {seed}: PD {pd}"
+        ok += bool(np.all(std > aug))
+        std_all.append(std)
+        aug_all.append(aug)
+    assert ok >= 8, f"full last-2-s ordering held for only {ok} of {len(SEEDS)} seeds"
+    m_std, m_aug = np.mean(std_all, axis=0), np.mean(aug_all, axis=0)
+    assert np.all(m_std > 2 * m_aug), f"mean last-2-s RMS: standard {m_std}, augmented {m_aug}"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sinusoid_whole_run_ordering(lessons_dir, seed):
+    s = _summaries(lessons_dir / "p000_sinusoid.yaml", seed)
+    pd, std, aug = (np.array(s[n]["rms_error"]) for n in ("pd", "standard_nn", "augmented_nn"))
+    assert np.all(pd > std) and np.all(std > aug), f"PD {pd}, standard {std}, augmented {aug}"
+
+
+def test_same_seed_is_bit_identical_and_seeds_differ():
+    def q_of(seed):
+        return run(ArmFrictionSimulation("nn", seed=seed), 2.0).signals["q"]
+
+    a, b, c = q_of(7), q_of(7), q_of(8)
+    assert np.array_equal(a, b), "the same seed must give the same run bit for bit"
+    assert not np.array_equal(a, c), "different seeds must give different runs"
+
+
+def test_live_stepping_equals_batch():
+    batch = run(ArmFrictionSimulation("nn"), 1.0).signals["q"]
+    live_sim = ArmFrictionSimulation("nn")
+    live = np.vstack([live_sim.step(n) for n in (1, 33, 33, 400, 533)])
+    np.testing.assert_array_equal(live[:, 1:3], batch)
+
+
+def test_parameter_changes_between_steps_take_effect():
+    sim = ArmFrictionSimulation("nn")
+    ref = ArmFrictionSimulation("nn")
+    sim.step(500)
+    ref.step(500)
+    sim.set("controller.jump_nodes", 0)
+    sim.set("friction.joint2.alpha0", 5.0)
+    sim.set("controller.S", 50)
+    a, b = sim.step(200), ref.step(200)
+    assert sim.t == pytest.approx(0.7) and a[0, 0] == pytest.approx(0.5)
+    assert not np.allclose(a[:, 1:3], b[:, 1:3]), "changes must alter the trajectory"
+    assert sim.get("controller.jump_nodes") == 0
+    assert sim.get("friction.joint2.alpha0") == 5.0
+    assert np.all(a[:, sim.signals["norm_W2"].start] == 0.0), "W2 is cleared with 0 nodes"
+
+
+def test_bad_parameter_values_are_refused_with_the_path():
+    sim = ArmFrictionSimulation("nn")
+    with pytest.raises(ParameterError, match="controller.jump_nodes"):
+        sim.set("controller.jump_nodes", 99)
+    with pytest.raises(ParameterError, match="no parameter"):
+        sim.set("controller.nope", 1)
+    with pytest.raises(ParameterError, match="finite"):
+        sim.set("controller.S", float("nan"))
+    with pytest.raises(ParameterError, match="one of"):
+        sim.set("friction.model", "magic")
+    sim.set("controller.Kv", 30)
+    assert sim.get("controller.Kv").tolist() == [30.0, 30.0]
+
+
+def test_divergence_is_detected_and_explained():
+    sim = ArmFrictionSimulation("nn", controller=ControllerConfig(S=1e5, T=1e5, E=1e5))
+    res = run(sim, 10.0)
+    assert res.diverged is not None, "a learning rate of 1e5 should blow up"
+    assert "lower" in res.diverged.advice
+    for arr in res.signals.values():
+        assert np.all(np.isfinite(arr)), "rows returned before the divergence are finite"
+
+
+def test_reset_replays_the_same_run():
+    sim = ArmFrictionSimulation("nn", seed=3)
+    first = sim.step(300)
+    sim.reset()
+    np.testing.assert_array_equal(sim.step(300), first)
+
+
+def test_every_lesson_builds_and_poses_are_rigid(lessons_dir):
+    lesson = load_lesson(lessons_dir / "p000_jump_nodes.yaml")
+    sims = build_simulations(lesson.experiment)
+    for sim in sims.values():
+        sim.step(100)
+        poses = sim.body_poses()
+        assert poses.shape == (len(sim.bodies), 4, 4)
+        R = poses[:, :3, :3]
+        np.testing.assert_allclose(R @ R.transpose(0, 2, 1), np.broadcast_to(np.eye(3), R.shape),
+                                   atol=1e-12)
