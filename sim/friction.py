@@ -87,11 +87,10 @@ def friction_torque_smooth(model: int, p: np.ndarray, qdot: float, eps: float) -
     return friction_magnitude(model, p, abs(qdot)) * np.tanh(qdot / eps)
 
 
-@njit(cache=True)
-def _solve_small(A: np.ndarray, b: np.ndarray, idx: np.ndarray, m: int, x: np.ndarray) -> None:
-    """Solve A[idx, idx] x = b[idx] for the m selected rows by Gaussian elimination."""
-    a = np.empty((m, m))
-    y = np.empty(m)
+@njit(cache=True, error_model="numpy")
+def _solve_small(A, b, idx, m, x, a, y) -> None:
+    """Solve A[idx, idx] x = b[idx] for the m selected rows (Gaussian elimination; a, y
+    are (n, n) and (n,) scratch so that the hot loop does not allocate)."""
     for i in range(m):
         y[i] = b[idx[i]]
         for j in range(m):
@@ -110,7 +109,15 @@ def _solve_small(A: np.ndarray, b: np.ndarray, idx: np.ndarray, m: int, x: np.nd
         x[i] = s / a[i, i]
 
 
-@njit(cache=True)
+class FrictionWorkspace:
+    """Scratch arrays for ``set_valued_velocity_update`` on n joints (allocate once)."""
+
+    def __init__(self, n: int) -> None:
+        self.floats = np.empty((4 + n, n))
+        self.ints = np.empty((2, n), dtype=np.int64)
+
+
+@njit(cache=True, error_model="numpy")
 def set_valued_velocity_update(
     M: np.ndarray,
     v_free: np.ndarray,
@@ -118,6 +125,8 @@ def set_valued_velocity_update(
     status: np.ndarray,
     v_out: np.ndarray,
     impulse_out: np.ndarray,
+    wf: np.ndarray,
+    wi: np.ndarray,
 ) -> None:
     """Exact solution of M (v - v_free) = -p, p_i in bound_i Sgn(v_i).
 
@@ -126,14 +135,19 @@ def set_valued_velocity_update(
     status : (n,) int64, in/out: -1, 0, +1 = sliding backwards, stuck, sliding forwards;
     the previous step's status is tried first (warm start), then all 3^n active sets.
     v_out : (n,) new velocity; impulse_out : (n,) friction impulse p [N m s].
-    Exact for n <= 4 (the problem is strictly convex, so exactly one active set fits).
+    wf : (4 + n, n) float and wi : (2, n) int64 scratch (FrictionWorkspace).
+    Exact for small n (the problem is strictly convex, so exactly one active set fits).
     """
     n = v_free.shape[0]
-    Mv = M @ v_free
-    slide = np.empty(n, dtype=np.int64)
-    rhs = np.empty(n)
-    sol = np.empty(n)
-    trial = status.copy()
+    Mv, rhs, sol, y = wf[0], wf[1], wf[2], wf[3]
+    a = wf[4:]
+    slide, trial = wi[0], wi[1]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * v_free[j]
+        Mv[i] = acc
+        trial[i] = status[i]
     n_sets = 3**n
     for attempt in range(n_sets + 1):
         if attempt > 0:
@@ -150,22 +164,22 @@ def set_valued_velocity_update(
         for i in range(n):
             rhs[i] = Mv[i] - trial[i] * bound[i]
         if m > 0:
-            _solve_small(M, rhs, slide, m, sol)
+            _solve_small(M, rhs, slide, m, sol, a, y)
         ok = True
         for i in range(n):
             v_out[i] = 0.0
-        for a in range(m):
-            i = slide[a]
-            v_out[i] = sol[a]
+        for k in range(m):
+            i = slide[k]
+            v_out[i] = sol[k]
             impulse_out[i] = trial[i] * bound[i]
-            if trial[i] * sol[a] <= 0.0:
+            if trial[i] * sol[k] <= 0.0:
                 ok = False
         if ok:
             for i in range(n):
                 if trial[i] == 0:
                     s = Mv[i]
-                    for a in range(m):
-                        s -= M[i, slide[a]] * sol[a]
+                    for k in range(m):
+                        s -= M[i, slide[k]] * sol[k]
                     impulse_out[i] = s
                     # Relative tolerance: at the exact stick/slip boundary both sets fit.
                     if abs(s) > bound[i] * (1.0 + 1e-9) + 1e-300:
@@ -174,7 +188,7 @@ def set_valued_velocity_update(
             for i in range(n):
                 status[i] = trial[i]
             return
-    # Unreachable for SPD M; keep the frictionless velocity so that divergence is visible.
+    # Unreachable for SPD M; NaN makes the failure visible as a divergence.
     for i in range(n):
         v_out[i] = np.nan
         impulse_out[i] = 0.0

@@ -130,14 +130,20 @@ class Simulation:
         n = int(n)
         if n < 0:
             raise ParameterError(f"step count must be >= 0, got {n}")
-        if self.diverged is not None or n == 0:
-            return np.empty((0, self.n_columns))
         out = np.empty((n, self.n_columns))
+        return out[: self.step_into(out)]
+
+    def step_into(self, out: np.ndarray) -> int:
+        """Advance len(out) steps writing the rows into ``out`` (n, n_columns) in place;
+        returns the number of rows written (fewer only on divergence)."""
+        n = out.shape[0]
+        if self.diverged is not None or n == 0:
+            return 0
         k, reason = self._advance(n, out)
         self.steps_done += k
         if k < n:
             self.diverged = self._explain(reason, self.t)
-        return out[:k]
+        return k
 
     def reset(self) -> None:
         """Back to t = 0 and the initial state with the same seed; parameters are kept."""
@@ -235,18 +241,16 @@ def _check_range(p: Parameter, arr: np.ndarray) -> None:
         )
 
 
-def run(sim: Simulation, duration: float, chunk: int = 20000) -> Result:
+def run(sim: Simulation, duration: float, chunk: int = 100_000) -> Result:
     """Run ``sim`` from its current state for ``duration`` seconds (batch mode)."""
     if not (duration >= 0 and math.isfinite(duration)):
         raise ParameterError(f"duration must be >= 0 seconds, got {duration!r}")
     n_total = int(round(duration / sim.dt))
-    blocks = []
+    data = np.empty((n_total, sim.n_columns))
     done = 0
     while done < n_total and sim.diverged is None:
-        block = sim.step(min(chunk, n_total - done))
-        blocks.append(block)
-        done += block.shape[0]
-    data = np.concatenate(blocks) if blocks else np.empty((0, sim.n_columns))
+        done += sim.step_into(data[done : min(done + chunk, n_total)])
+    data = data[:done]
     signals = {s.name: data[:, s.start : s.start + s.width] for s in sim.signals.values()}
     return Result(
         name=sim.name,

@@ -24,27 +24,28 @@ def sigmoid(z: float) -> float:
     return ez / (1.0 + ez)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True, error_model="numpy")
 def hidden_layer(V: np.ndarray, x_bar: np.ndarray, z: np.ndarray, s: np.ndarray) -> None:
     """z = V^T x_bar (L,) and s = sigma(z) (L,)."""
     n1, L = V.shape
+    z[:] = 0.0
+    for j in range(n1):  # row-major V: the inner loop runs along contiguous memory
+        xj = x_bar[j]
+        for l in range(L):
+            z[l] += V[j, l] * xj
     for l in range(L):
-        acc = 0.0
-        for j in range(n1):
-            acc += V[j, l] * x_bar[j]
-        z[l] = acc
-        s[l] = sigmoid(acc)
+        s[l] = sigmoid(z[l])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True, error_model="numpy")
 def output_layer(W: np.ndarray, s_bar: np.ndarray, y: np.ndarray) -> None:
     """y = W^T s_bar with s_bar : (rows of W,) including its leading 1."""
     rows, m = W.shape
-    for i in range(m):
-        acc = 0.0
-        for l in range(rows):
-            acc += W[l, i] * s_bar[l]
-        y[i] = acc
+    y[:] = 0.0
+    for l in range(rows):
+        sl = s_bar[l]
+        for i in range(m):
+            y[i] += W[l, i] * sl
 
 
 def predict(x: np.ndarray, V: np.ndarray, W: np.ndarray) -> np.ndarray:

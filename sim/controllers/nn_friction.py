@@ -42,7 +42,7 @@ def nn_input(q, qdot, q_d, qdot_d, qddot_d, x_bar) -> None:
         x_bar[1 + 4 * n + i] = qddot_d[i]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True, error_model="numpy")
 def nn_control(
     x_bar: np.ndarray,
     qdot: np.ndarray,
@@ -97,7 +97,12 @@ def nn_control(
     r_norm = np.sqrt(r_norm)
 
     if robust:
-        zf = np.sqrt(np.sum(W1 * W1) + np.sum(W2 * W2) + np.sum(V1 * V1))
+        zf = 0.0
+        for A in (W1, W2, V1):
+            for a in range(A.shape[0]):
+                for b in range(A.shape[1]):
+                    zf += A[a, b] * A[a, b]
+        zf = np.sqrt(zf)
         for i in range(n):
             v_robust[i] = -Kz * (zf + Zb) * r[i]
     else:
@@ -115,13 +120,15 @@ def nn_control(
     # (6.28)
     n1 = V1.shape[0]
     for l in range(L):
-        ds = s[l] * (1.0 - s[l])
         w_r = 0.0
         for i in range(n):
             w_r += W1[1 + l, i] * r[i]
-        g = ds * w_r
-        for j in range(n1):
-            dV1[j, l] = T * x_bar[j] * g - k * T * r_norm * V1[j, l]
+        z[l] = s[l] * (1.0 - s[l]) * w_r  # z is free now: reuse it for sigma'^T W1 r
+    decay = k * T * r_norm
+    for j in range(n1):
+        tx = T * x_bar[j]
+        for l in range(L):
+            dV1[j, l] = tx * z[l] - decay * V1[j, l]
     # (6.29). Slots beyond n_jump hold phi = 0 and W2 = 0 (zeroed when the node count
     # drops), so their derivative is 0 without a special case.
     rows = W2.shape[0]

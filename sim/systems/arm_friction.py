@@ -101,6 +101,15 @@ SIGNALS = [
 
 
 @njit(cache=True)
+def _frobenius(A):
+    acc = 0.0
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            acc += A[i, j] * A[i, j]
+    return np.sqrt(acc)
+
+
+@njit(cache=True, error_model="numpy")
 def _advance_kernel(
     n, k0, dt, plant, fric, p, qd_blk, qdd_blk, qddd_blk, taud_blk,
     q, v, status, V1, W1, W2, out,
@@ -132,6 +141,8 @@ def _advance_kernel(
     v_new = np.empty(nq)
     bound = np.empty(nq)
     impulse = np.empty(nq)
+    wf = np.empty((4 + nq, nq))
+    wi = np.empty((2, nq), dtype=np.int64)
     lam = p[_P_LAM : _P_LAM + 2]
     kv = p[_P_KV : _P_KV + 2]
     use_nn = p[_P_KIND] > 0.5
@@ -167,7 +178,7 @@ def _advance_kernel(
         f1 = Minv[1, 0] * v_free[0] + Minv[1, 1] * v_free[1]
         v_free[0] = v[0] + dt * f0
         v_free[1] = v[1] + dt * f1
-        set_valued_velocity_update(M, v_free, bound, status, v_new, impulse)
+        set_valued_velocity_update(M, v_free, bound, status, v_new, impulse, wf, wi)
 
         # Row i: the state at t_k and what acts over the step.
         row = out[i]
@@ -190,9 +201,9 @@ def _advance_kernel(
                 a_j += M[j, m] * (qddd_blk[i, m] + lam[m] * edot[m])
                 b_j += Vm[j, m] * (qdd[m] + lam[m] * e[m])
             row[19 + j] = a_j + b_j + G[j] + impulse[j] / dt
-        nw1 = np.sqrt(np.sum(W1 * W1))
-        nw2 = np.sqrt(np.sum(W2 * W2))
-        nv1 = np.sqrt(np.sum(V1 * V1))
+        nw1 = _frobenius(W1)
+        nw2 = _frobenius(W2)
+        nv1 = _frobenius(V1)
         row[21] = nw1
         row[22] = nw2
         row[23] = nv1

@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from sim.friction import MODEL_IDS, friction_magnitude, set_valued_velocity_update
+from sim.friction import (
+    MODEL_IDS,
+    FrictionWorkspace,
+    friction_magnitude,
+    set_valued_velocity_update,
+)
 from sim.simulate import run
 from sim.systems.arm_friction import PAPER_FRICTION, ArmFrictionSimulation, ControllerConfig
 
@@ -34,7 +39,8 @@ def test_set_valued_update_is_the_convex_minimiser(seed):
     bound = rng.uniform(0, 3, n)
     status = np.zeros(n, dtype=np.int64)
     v, p = np.empty(n), np.empty(n)
-    set_valued_velocity_update(M, v_free, bound, status, v, p)
+    ws = FrictionWorkspace(n)
+    set_valued_velocity_update(M, v_free, bound, status, v, p, ws.floats, ws.ints)
 
     def J(x):
         d = x - v_free
