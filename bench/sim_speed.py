@@ -59,8 +59,14 @@ def _best_of(fn, repeats):
 def _fresh_process(env_extra):
     env = dict(os.environ, **env_extra)
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", READY_SNIPPET], cwd=ROOT, env=env,
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", READY_SNIPPET],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return float(out.stdout.strip()), time.perf_counter() - t0
 
 
@@ -76,21 +82,38 @@ def main() -> None:
     run(_make("augmented_nn"), 0.01)  # make sure this process's cache is warm
     warm_ready, warm_wall = _fresh_process({})
 
-    report = {"duration_s": args.duration, "dt_s": 1e-3, "ivp_eps": args.ivp_eps,
-              "first_compile_s": first_compile, "warm_start_ready_s": warm_ready,
-              "warm_start_process_wall_s": warm_wall, "controllers": {}}
+    report = {
+        "duration_s": args.duration,
+        "dt_s": 1e-3,
+        "ivp_eps": args.ivp_eps,
+        "first_compile_s": first_compile,
+        "warm_start_ready_s": warm_ready,
+        "warm_start_process_wall_s": warm_wall,
+        "controllers": {},
+    }
     for name in CONTROLLERS:
         ours = _best_of(lambda n=name: run(_make(n), args.duration), args.repeats)
         numpy_loop = _best_of(lambda n=name: run_numpy_loop(_make(n), args.duration), 1)
         f, y0 = smoothed_rhs(_make(name), args.ivp_eps)
         t0 = time.perf_counter()
-        sol = solve_ivp(f, (0.0, args.duration), y0, method="RK45",
-                        t_eval=np.arange(0, args.duration, 1e-3), rtol=1e-6, atol=1e-8)
+        sol = solve_ivp(
+            f,
+            (0.0, args.duration),
+            y0,
+            method="RK45",
+            t_eval=np.arange(0, args.duration, 1e-3),
+            rtol=1e-6,
+            atol=1e-8,
+        )
         ivp = time.perf_counter() - t0
         report["controllers"][name] = {
-            "ours_s": ours, "numpy_loop_s": numpy_loop, "solve_ivp_s": ivp,
-            "solve_ivp_status": sol.message, "solve_ivp_rhs_evaluations": int(sol.nfev),
-            "speedup_vs_solve_ivp": ivp / ours, "speedup_vs_numpy_loop": numpy_loop / ours,
+            "ours_s": ours,
+            "numpy_loop_s": numpy_loop,
+            "solve_ivp_s": ivp,
+            "solve_ivp_status": sol.message,
+            "solve_ivp_rhs_evaluations": int(sol.nfev),
+            "speedup_vs_solve_ivp": ivp / ours,
+            "speedup_vs_numpy_loop": numpy_loop / ours,
         }
     print(json.dumps(report, indent=2))
 

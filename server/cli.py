@@ -1,11 +1,11 @@
 """The ``adaptlab`` command line.
 
-    adaptlab serve [--host H] [--port P] [--lessons DIR]   the lab on http://127.0.0.1:8000
-    adaptlab run LESSON.yaml [--controller NAME ...] [--set key.path=value ...]
-                 [--duration S] [--out FILE.csv|FILE.json]   headless, JSON summary per run
-    adaptlab check [PATH ...]                               validate lessons (exit 1 on error)
-    adaptlab approx                                         paper 000 Sec. 5.3 as JSON
-    adaptlab schema                                         regenerate lessons/lesson.schema.json
+adaptlab serve [--host H] [--port P] [--lessons DIR]   the lab on http://127.0.0.1:8000
+adaptlab run LESSON.yaml [--controller NAME ...] [--set key.path=value ...]
+             [--duration S] [--out FILE.csv|FILE.json]   headless, JSON summary per run
+adaptlab check [PATH ...]                               validate lessons (exit 1 on error)
+adaptlab approx                                         paper 000 Sec. 5.3 as JSON
+adaptlab schema                                         regenerate lessons/lesson.schema.json
 """
 
 from __future__ import annotations
@@ -30,10 +30,19 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("run", help="run a lesson's experiment headless")
     p.add_argument("lesson", type=Path)
-    p.add_argument("--controller", action="append", default=None,
-                   help="controller name (repeatable); default: every controller")
-    p.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-                   help="override a lesson key, e.g. experiment.controllers.augmented_nn.E=50")
+    p.add_argument(
+        "--controller",
+        action="append",
+        default=None,
+        help="controller name (repeatable); default: every controller",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY.PATH=VALUE",
+        help="override a lesson key, e.g. experiment.controllers.augmented_nn.E=50",
+    )
     p.add_argument("--duration", type=float, default=None, help="seconds (default: lesson's)")
     p.add_argument("--out", type=Path, default=None, help="write every signal (.csv or .json)")
 
@@ -47,8 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("schema", help="regenerate lessons/lesson.schema.json")
 
     args = parser.parse_args(argv)
-    return {"serve": _serve, "run": _run, "check": _check, "approx": _approx,
-            "schema": _schema}[args.command](args)
+    return {"serve": _serve, "run": _run, "check": _check, "approx": _approx, "schema": _schema}[
+        args.command
+    ](args)
 
 
 def _serve(args) -> int:
@@ -71,8 +81,11 @@ def _run(args) -> int:
     if names:
         missing = [n for n in names if n not in lesson.experiment.controllers]
         if missing:
-            print(f"{args.lesson}: no controller {', '.join(missing)} (the lesson has "
-                  f"{', '.join(lesson.experiment.controllers)})", file=sys.stderr)
+            print(
+                f"{args.lesson}: no controller {', '.join(missing)} (the lesson has "
+                f"{', '.join(lesson.experiment.controllers)})",
+                file=sys.stderr,
+            )
             return 1
     if args.duration is not None and not (0 < args.duration <= 3600):
         print(f"--duration: expected seconds in (0, 3600], got {args.duration}", file=sys.stderr)
@@ -89,8 +102,10 @@ def write_signals(results, out: Path) -> None:
     """Every signal of every run: JSON {run: {signal: (T, w) lists}} or a wide CSV with
     columns run.signal[i] (rows are time steps; runs that stopped early leave blanks)."""
     if out.suffix == ".json":
-        payload = {name: {"units": r.units, **{k: v.tolist() for k, v in r.signals.items()}}
-                   for name, r in results.items()}
+        payload = {
+            name: {"units": r.units, **{k: v.tolist() for k, v in r.signals.items()}}
+            for name, r in results.items()
+        }
         out.write_text(json.dumps(payload))
         return
     header, columns = [], []

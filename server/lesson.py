@@ -13,156 +13,19 @@ these models by ``python -m server.lesson --schema`` and checked by a test.
 from __future__ import annotations
 
 import json
-import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from server.schema_types import Finite, Name, Strict
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "lessons" / "lesson.schema.json"
 
-NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Vec2 = Annotated[list[Finite], Field(min_length=2, max_length=2)]
-Name = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=40)]
-
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=False)
-
-
-# ---------------------------------------------------------------------------------------
-# Paper 000: two-link arm with friction
-# ---------------------------------------------------------------------------------------
-class ArmPlant(Strict):
-    """The true two-link arm (paper 000, Sec. 7). Lengths [m], masses [kg]."""
-
-    a1: float = Field(1.1, gt=0, le=10, description="length of link 1 [m]")
-    a2: float = Field(1.0, gt=0, le=10, description="length of link 2 [m]")
-    m1: float = Field(3.0, gt=0, le=100, description="point mass at the tip of link 1 [kg]")
-    m2: float = Field(2.3, gt=0, le=100, description="point mass at the tip of link 2 [kg]")
-    g: float = Field(9.8, ge=0, le=30, description="gravity [m/s^2] (9.8 as in the Lewis book)")
-    q0: Vec2 | None = Field(None, description="initial angles [rad]; default 0, or on the reference")
-    qdot0: Vec2 | None = Field(None, description="initial velocities [rad/s]")
-
-
-class JointFriction(Strict):
-    """Friction parameters of one joint, eq. (3.1)."""
-
-    alpha0: NonNeg = Field(description="Coulomb level [N m]")
-    alpha1: NonNeg = Field(description="static minus Coulomb level [N m] (Stribeck peak)")
-    alpha2: NonNeg = Field(description="viscous term [N m] in (3.1), [N m s/rad] in the viscous models")
-    beta1: NonNeg = Field(description="Stribeck decay [s/rad]")
-    beta2: NonNeg = Field(description="viscous saturation rate [s/rad]")
-
-
-class ArmFriction(Strict):
-    """Per-joint friction model and parameters (paper 000, Sec. 3.1; sim/friction.py)."""
-
-    model: Literal["coulomb", "coulomb_viscous", "static_coulomb_viscous", "stribeck",
-                   "stribeck_viscous"] = "stribeck"
-    joint1: JointFriction = JointFriction(alpha0=35, alpha1=1.1, alpha2=0.9, beta1=50, beta2=65)
-    joint2: JointFriction = JointFriction(alpha0=38, alpha1=1.0, alpha2=0.95, beta1=55, beta2=60)
-
-
-class PDController(Strict):
-    """PD on the filtered error, tau = Kv r, r = e_dot + Lambda e."""
-
-    kind: Literal["pd"]
-    Lambda: Vec2 = Field([5.0, 5.0], description="filtered-error gain [1/s]")
-    Kv: Vec2 = Field([20.0, 20.0], description="gain [N m s/rad]")
-
-
-class NNController(Strict):
-    """Standard (jump_nodes: 0) or augmented NN controller of paper 000, (6.18)-(6.29)."""
-
-    kind: Literal["nn"]
-    Lambda: Vec2 = Field([5.0, 5.0], description="filtered-error gain [1/s]")
-    Kv: Vec2 = Field([20.0, 20.0], description="gain [N m s/rad]")
-    hidden: int = Field(10, ge=1, le=100, description="sigmoid hidden units L")
-    S: NonNeg = Field(10.0, description="learning rate of W1 (6.27)")
-    T: NonNeg = Field(10.0, description="learning rate of V1 (6.28)")
-    E: NonNeg = Field(35.0, description="learning rate of W2 (6.29)")
-    k: NonNeg = Field(0.01, description="e-modification gain")
-    jump_nodes: int = Field(3, ge=0, le=6, description="jump nodes per joint; 0 = standard NN")
-    two_sided: bool = Field(False, description="nodes phi_k(qdot) and phi_k(-qdot)")
-    jump_basis: Literal["polynomial", "sigmoid_jump", "sigmoid_ratio", "tanh"] = "sigmoid_jump"
-    left_continuous: bool = False
-    robust: bool = Field(False, description="robustifying term (6.25)")
-    Kz: NonNeg = 0.1
-    Zb: NonNeg = 10.0
-
-
-ArmController = Annotated[PDController | NNController, Field(discriminator="kind")]
-
-
-class StepReference(Strict):
-    """q_d = amplitude for t >= t0 (paper 000: 1 rad from rest)."""
-
-    kind: Literal["step"]
-    amplitude: Vec2 = [1.0, 1.0]
-    initial: Vec2 = [0.0, 0.0]
-    t0: NonNeg = 0.0
-
-
-class SinusoidReference(Strict):
-    """q_d = offset + amplitude sin(omega t + phase); the arm starts on it."""
-
-    kind: Literal["sinusoid"]
-    amplitude: Vec2 = [1.0, 1.0]
-    omega: Vec2 = [1.0, 1.0]
-    phase: Vec2 = [0.0, math.pi / 2]
-    offset: Vec2 = [0.0, 0.0]
-
-
-class WaypointsReference(Strict):
-    """Point-to-point moves reaching points[k] at times[k], cubic blends."""
-
-    kind: Literal["waypoints"]
-    times: list[NonNeg] = Field(min_length=2)
-    points: list[Vec2] = Field(min_length=2)
-
-    @model_validator(mode="after")
-    def _consistent(self):
-        if len(self.times) != len(self.points):
-            raise ValueError("times and points must have the same length")
-        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise ValueError("times must increase")
-        return self
-
-
-ArmReference = Annotated[
-    StepReference | SinusoidReference | WaypointsReference, Field(discriminator="kind")
-]
-
-
-class TorquePulse(Strict):
-    """A disturbance torque tau_d [N m] acting for t_on <= t < t_off."""
-
-    kind: Literal["torque_pulse"]
-    magnitude: Vec2
-    t_on: NonNeg = 0.0
-    t_off: float = Field(math.inf, gt=0)
-
-
-class ArmExperiment(Strict):
-    """Paper 000 experiment: two-link arm with friction (SPEC.md section 1)."""
-
-    system: Literal["two_link_arm"]
-    plant: ArmPlant = ArmPlant()
-    friction: ArmFriction = ArmFriction()
-    reference: ArmReference = StepReference(kind="step")
-    disturbance: TorquePulse | None = None
-    controllers: dict[Name, ArmController] = Field(min_length=1, description="name -> controller")
-    dt: float = Field(1e-3, gt=0, le=0.01, description="fixed step [s]")
-    duration: float = Field(10.0, gt=0, le=600, description="batch run length [s]")
-    seed: int = Field(0, ge=0, le=2**31 - 1)
-
-
-Experiment = ArmExperiment  # a discriminated union on `system` as papers are added
+from server.experiments import Experiment  # noqa: E402  (the union of every system)
 
 
 # ---------------------------------------------------------------------------------------
@@ -178,8 +41,10 @@ class Control(Strict):
 
     id: Name
     label: str = Field(min_length=1, max_length=80)
-    path: str = Field(pattern=r"^[a-z][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)+$",
-                      description="parameter path, e.g. controller.jump_nodes")
+    path: str = Field(
+        pattern=r"^[a-z][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)+$",
+        description="parameter path, e.g. controller.jump_nodes",
+    )
     widget: Literal["slider", "toggle", "select", "number"]
     min: Finite | None = None
     max: Finite | None = None
@@ -207,7 +72,8 @@ class Plot(Strict):
     id: Name
     title: str
     signals: list[Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*(\[\d+\])?$")]] = Field(
-        min_length=1)
+        min_length=1
+    )
     unit: str = ""
     runs: list[Name] | None = None
 
@@ -234,8 +100,10 @@ class Lesson(Strict):
         names = set(self.experiment.controllers)
         for n in self.compare or []:
             if n not in names:
-                raise ValueError(f"compare: {n!r} is not a controller of the experiment "
-                                 f"({', '.join(sorted(names))})")
+                raise ValueError(
+                    f"compare: {n!r} is not a controller of the experiment "
+                    f"({', '.join(sorted(names))})"
+                )
         ids = [c.id for c in self.controls]
         if len(ids) != len(set(ids)):
             raise ValueError("controls: ids must be unique")
@@ -293,8 +161,14 @@ def _compose_checked(text: str, file: str) -> yaml.Node | None:
             for k, v in n.value:
                 key = k.value
                 if key in seen:
-                    issues.append(LessonIssue(file, k.start_mark.line + 1, ".".join(path + [str(key)]),
-                                              f"duplicate key (first on line {seen[key]})"))
+                    issues.append(
+                        LessonIssue(
+                            file,
+                            k.start_mark.line + 1,
+                            ".".join(path + [str(key)]),
+                            f"duplicate key (first on line {seen[key]})",
+                        )
+                    )
                 seen[key] = k.start_mark.line + 1
                 walk(v, path + [str(key)])
         elif isinstance(n, yaml.SequenceNode):
@@ -328,21 +202,22 @@ def _line_of(node: yaml.Node | None, loc: tuple) -> int:
     return line
 
 
-_UNION_TAGS = {"two_link_arm", "pd", "nn", "step", "sinusoid", "waypoints", "torque_pulse"}
-
-
 def _clean_loc(loc: tuple, data: Any) -> str:
-    """Key path as the instructor wrote it: drop pydantic's union-tag segments."""
+    """Key path as the instructor wrote it: drop pydantic's union-tag segments (a segment
+    that is not a key of the data and is not the last, e.g. the "nn" of a controller)."""
     parts: list[str] = []
     cur = data
-    for part in loc:
-        if isinstance(cur, dict) and part in cur:
+    for i, part in enumerate(loc):
+        if (
+            isinstance(cur, dict)
+            and part in cur
+            or isinstance(cur, list)
+            and isinstance(part, int)
+            and part < len(cur)
+        ):
             parts.append(str(part))
             cur = cur[part]
-        elif isinstance(cur, list) and isinstance(part, int) and part < len(cur):
-            parts.append(str(part))
-            cur = cur[part]
-        elif isinstance(part, str) and (part in _UNION_TAGS or part.startswith("function-")):
+        elif isinstance(part, str) and i < len(loc) - 1:
             continue
         else:
             parts.append(str(part))
@@ -357,7 +232,7 @@ def _message(err: dict) -> str:
     if err["type"] == "missing":
         return "required key is missing"
     if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
+        msg = msg[len("Value error, ") :]
     if "input" in err and err["type"] not in ("missing",) and not isinstance(err["input"], dict):
         return f"{msg} (got {err['input']!r})"
     return msg
@@ -378,8 +253,12 @@ def parse_lesson(text: str, file: str = "<lesson>", data_override: Any = None) -
         return Lesson.model_validate(data)
     except ValidationError as exc:
         issues = [
-            LessonIssue(file, _line_of(node, tuple(err["loc"])), _clean_loc(tuple(err["loc"]), data),
-                        _message(err))
+            LessonIssue(
+                file,
+                _line_of(node, tuple(err["loc"])),
+                _clean_loc(tuple(err["loc"]), data),
+                _message(err),
+            )
             for err in exc.errors()
         ]
         raise LessonError(issues) from None

@@ -167,7 +167,9 @@ class Simulation:
         try:
             return self._params[path]
         except KeyError:
-            near = ", ".join(sorted(k for k in self._params if k.split(".")[0] == path.split(".")[0]))
+            near = ", ".join(
+                sorted(k for k in self._params if k.split(".")[0] == path.split(".")[0])
+            )
             raise ParameterError(
                 f"{self.name}: no parameter {path!r}" + (f" (known here: {near})" if near else "")
             ) from None

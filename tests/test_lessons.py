@@ -99,7 +99,9 @@ def test_compare_and_control_targets_must_exist(tmp_path):
 
 def test_control_paths_are_checked_against_the_simulation(tmp_path):
     f = tmp_path / "l.yaml"
-    f.write_text(GOOD + "controls:\n  - {id: c, label: C, path: controller.wobble, widget: toggle}\n")
+    f.write_text(
+        GOOD + "controls:\n  - {id: c, label: C, path: controller.wobble, widget: toggle}\n"
+    )
     issues = check_against_simulations(load_lesson(f), str(f))
     assert issues and "controller.wobble" in issues[0].message
 
@@ -107,12 +109,18 @@ def test_control_paths_are_checked_against_the_simulation(tmp_path):
 def test_checked_in_schema_is_current():
     on_disk = json.loads((LESSONS / "lesson.schema.json").read_text())
     assert on_disk == json.loads(json.dumps(json_schema())), (
-        "lessons/lesson.schema.json is stale: run `adaptlab schema`")
+        "lessons/lesson.schema.json is stale: run `adaptlab schema`"
+    )
 
 
 def _cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "server.cli", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "server.cli", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_check_command_prints_locations_and_fails(tmp_path):
@@ -126,9 +134,20 @@ def test_check_command_prints_locations_and_fails(tmp_path):
 
 def test_run_command_prints_a_summary_per_controller_and_writes_signals(tmp_path):
     out_csv, out_json = tmp_path / "s.csv", tmp_path / "s.json"
-    res = _cli("run", str(LESSONS / "p000_step.yaml"), "--duration", "1", "--out", str(out_csv),
-               "--controller", "pd", "--controller", "augmented_nn",
-               "--set", "experiment.controllers.augmented_nn.E=50")
+    res = _cli(
+        "run",
+        str(LESSONS / "p000_step.yaml"),
+        "--duration",
+        "1",
+        "--out",
+        str(out_csv),
+        "--controller",
+        "pd",
+        "--controller",
+        "augmented_nn",
+        "--set",
+        "experiment.controllers.augmented_nn.E=50",
+    )
     assert res.returncode == 0, res.stderr
     rows = [json.loads(line) for line in res.stdout.splitlines()]
     assert [r["controller"] for r in rows] == ["pd", "augmented_nn"]

@@ -94,17 +94,20 @@ def build_model(params: TwoLinkArmParams):
     model.gravity.linear = np.array([0.0, -params.g, 0.0])
     j1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "joint1")
     model.appendBodyToJoint(
-        j1, pin.Inertia(params.m1, np.array([params.a1, 0.0, 0.0]), np.zeros((3, 3))),
+        j1,
+        pin.Inertia(params.m1, np.array([params.a1, 0.0, 0.0]), np.zeros((3, 3))),
         pin.SE3.Identity(),
     )
     placement2 = pin.SE3(np.eye(3), np.array([params.a1, 0.0, 0.0]))
     j2 = model.addJoint(j1, pin.JointModelRZ(), placement2, "joint2")
     model.appendBodyToJoint(
-        j2, pin.Inertia(params.m2, np.array([params.a2, 0.0, 0.0]), np.zeros((3, 3))),
+        j2,
+        pin.Inertia(params.m2, np.array([params.a2, 0.0, 0.0]), np.zeros((3, 3))),
         pin.SE3.Identity(),
     )
     model.addFrame(
-        pin.Frame("tip", j2, pin.SE3(np.eye(3), np.array([params.a2, 0.0, 0.0])),
-                  pin.FrameType.OP_FRAME)
+        pin.Frame(
+            "tip", j2, pin.SE3(np.eye(3), np.array([params.a2, 0.0, 0.0])), pin.FrameType.OP_FRAME
+        )
     )
     return model

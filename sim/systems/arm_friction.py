@@ -111,8 +111,23 @@ def _frobenius(A):
 
 @njit(cache=True, error_model="numpy")
 def _advance_kernel(
-    n, k0, dt, plant, fric, p, qd_blk, qdd_blk, qddd_blk, taud_blk,
-    q, v, status, V1, W1, W2, out,
+    n,
+    k0,
+    dt,
+    plant,
+    fric,
+    p,
+    qd_blk,
+    qdd_blk,
+    qddd_blk,
+    taud_blk,
+    q,
+    v,
+    status,
+    V1,
+    W1,
+    W2,
+    out,
 ):
     """Advance the loop n steps from step index k0; returns (steps done, reason)."""
     nq = 2
@@ -155,9 +170,33 @@ def _advance_kernel(
         if use_nn:
             nn_input(q, v, qd, qdd, qddd_blk[i], x_bar)
             nn_control(
-                x_bar, v, r, V1, W1, W2, n_jump, p[_P_TWO] > 0.5, int(p[_P_BASIS]),
-                p[_P_LEFT] > 0.5, p[_P_S], p[_P_T], p[_P_E], p[_P_K], p[_P_ROB] > 0.5,
-                p[_P_KZ], p[_P_ZB], f_hat, f_jump, v_rob, dW1, dV1, dW2, z, s, s_bar, phi_bar,
+                x_bar,
+                v,
+                r,
+                V1,
+                W1,
+                W2,
+                n_jump,
+                p[_P_TWO] > 0.5,
+                int(p[_P_BASIS]),
+                p[_P_LEFT] > 0.5,
+                p[_P_S],
+                p[_P_T],
+                p[_P_E],
+                p[_P_K],
+                p[_P_ROB] > 0.5,
+                p[_P_KZ],
+                p[_P_ZB],
+                f_hat,
+                f_jump,
+                v_rob,
+                dW1,
+                dV1,
+                dW2,
+                z,
+                s,
+                s_bar,
+                phi_bar,
             )
         for j in range(nq):
             tau[j] = f_hat[j] + kv[j] * r[j] - v_rob[j]
@@ -312,25 +351,46 @@ class ArmFrictionSimulation(Simulation):
         q_d, qd_dot, qd_ddot = self.reference.evaluate(t)
         tau_d = self.disturbance.evaluate(t)
         k, reason = _advance_kernel(
-            n, self.steps_done, self.dt, self._plant_arr, self._fric, self._p,
+            n,
+            self.steps_done,
+            self.dt,
+            self._plant_arr,
+            self._fric,
+            self._p,
             np.ascontiguousarray(q_d, dtype=np.float64),
             np.ascontiguousarray(qd_dot, dtype=np.float64),
             np.ascontiguousarray(qd_ddot, dtype=np.float64),
             np.ascontiguousarray(tau_d, dtype=np.float64),
-            self.q, self.qdot, self._status, self.V1, self.W1, self.W2, out,
+            self.q,
+            self.qdot,
+            self._status,
+            self.V1,
+            self.W1,
+            self.W2,
+            out,
         )
         return int(k), int(reason)
 
     def _explain(self, reason: int, t: float) -> Divergence:
         lower = "the learning rates S, T and E" if self._p[_P_KIND] > 0.5 else "the gain Kv"
         if reason == WEIGHTS:
-            return Divergence(t, f"The network weights grew without bound at t = {t:.3f} s.",
-                              f"Reset, then lower {lower}.")
+            return Divergence(
+                t,
+                f"The network weights grew without bound at t = {t:.3f} s.",
+                f"Reset, then lower {lower}.",
+            )
         if reason == TOO_FAST:
-            return Divergence(t, f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {t:.3f} s: "
-                              "the loop is unstable.", f"Reset, then lower {lower} or Kv.")
-        return Divergence(t, f"The simulation produced a non-finite number at t = {t:.3f} s.",
-                          f"Reset, then lower {lower}.")
+            return Divergence(
+                t,
+                f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {t:.3f} s: "
+                "the loop is unstable.",
+                f"Reset, then lower {lower} or Kv.",
+            )
+        return Divergence(
+            t,
+            f"The simulation produced a non-finite number at t = {t:.3f} s.",
+            f"Reset, then lower {lower}.",
+        )
 
     # -- parameters -----------------------------------------------------------------
     def _register_parameters(self) -> None:
@@ -338,13 +398,33 @@ class ArmFrictionSimulation(Simulation):
         add = self._add_parameter
 
         def slot(idx: int, path: str, lo: float, hi: float, unit: str = "", doc: str = ""):
-            add(Parameter(path, "float", lambda: float(p[idx]),
-                          lambda v: p.__setitem__(idx, v), lo, hi, unit, doc))
+            add(
+                Parameter(
+                    path,
+                    "float",
+                    lambda: float(p[idx]),
+                    lambda v: p.__setitem__(idx, v),
+                    lo,
+                    hi,
+                    unit,
+                    doc,
+                )
+            )
 
         def vec(idx: int, path: str, lo: float, hi: float, unit: str, doc: str):
-            add(Parameter(path, "vector", lambda: p[idx : idx + 2].copy(),
-                          lambda v: p.__setitem__(slice(idx, idx + 2), v), lo, hi, unit, doc,
-                          width=2))
+            add(
+                Parameter(
+                    path,
+                    "vector",
+                    lambda: p[idx : idx + 2].copy(),
+                    lambda v: p.__setitem__(slice(idx, idx + 2), v),
+                    lo,
+                    hi,
+                    unit,
+                    doc,
+                    width=2,
+                )
+            )
 
         vec(_P_KV, "controller.Kv", 0.0, 1e4, "N m s/rad", "PD gain Kv (2.10)")
         vec(_P_LAM, "controller.Lambda", 0.0, 1e3, "1/s", "filtered-error gain Lambda (2.6)")
@@ -354,49 +434,140 @@ class ArmFrictionSimulation(Simulation):
         slot(_P_K, "controller.k", 0.0, 10.0, "", "e-modification gain k")
         slot(_P_KZ, "controller.Kz", 0.0, 100.0, "", "robust gain Kz (6.25)")
         slot(_P_ZB, "controller.Zb", 0.0, 1e4, "", "weight bound Zb (6.25)")
-        add(Parameter("controller.robust", "bool", lambda: bool(p[_P_ROB] > 0.5),
-                      lambda v: p.__setitem__(_P_ROB, float(v)), doc="robust term (6.25) on"))
-        add(Parameter("controller.two_sided", "bool", lambda: bool(p[_P_TWO] > 0.5),
-                      lambda v: p.__setitem__(_P_TWO, float(v)), doc="two-sided jump nodes"))
-        add(Parameter("controller.left_continuous", "bool", lambda: bool(p[_P_LEFT] > 0.5),
-                      lambda v: p.__setitem__(_P_LEFT, float(v)),
-                      doc="left-continuous jump basis (Corollary 2)"))
-        add(Parameter("controller.jump_nodes", "int", lambda: int(p[_P_NJUMP]),
-                      self._set_jump_nodes, 0, MAX_JUMP_NODES, "",
-                      "jump nodes per joint (k = 0 .. n-1); 0 is the standard NN"))
-        add(Parameter("controller.jump_basis", "choice",
-                      lambda: _name_of(BASIS_IDS, p[_P_BASIS]),
-                      lambda v: p.__setitem__(_P_BASIS, BASIS_IDS[v]),
-                      choices=tuple(BASIS_IDS), doc="jump basis (4.8), (4.22), (4.46), (4.47)"))
-        add(Parameter("controller.hidden", "int", lambda: self._hidden, self._set_hidden,
-                      1, 100, "", "sigmoid hidden units L (re-initialises V1, W1)"))
-        add(Parameter("controller.nn", "bool", lambda: bool(p[_P_KIND] > 0.5),
-                      lambda v: p.__setitem__(_P_KIND, float(v)),
-                      doc="network on (off = PD only)"))
-        add(Parameter("friction.model", "choice", lambda: _name_of(MODEL_IDS, p[_P_FMODEL]),
-                      lambda v: p.__setitem__(_P_FMODEL, MODEL_IDS[v]), choices=tuple(MODEL_IDS),
-                      doc="friction model (3.1) or Fig. 3.1"))
-        units = {"alpha0": "N m", "alpha1": "N m", "alpha2": "N m", "beta1": "s/rad",
-                 "beta2": "s/rad"}
+        add(
+            Parameter(
+                "controller.robust",
+                "bool",
+                lambda: bool(p[_P_ROB] > 0.5),
+                lambda v: p.__setitem__(_P_ROB, float(v)),
+                doc="robust term (6.25) on",
+            )
+        )
+        add(
+            Parameter(
+                "controller.two_sided",
+                "bool",
+                lambda: bool(p[_P_TWO] > 0.5),
+                lambda v: p.__setitem__(_P_TWO, float(v)),
+                doc="two-sided jump nodes",
+            )
+        )
+        add(
+            Parameter(
+                "controller.left_continuous",
+                "bool",
+                lambda: bool(p[_P_LEFT] > 0.5),
+                lambda v: p.__setitem__(_P_LEFT, float(v)),
+                doc="left-continuous jump basis (Corollary 2)",
+            )
+        )
+        add(
+            Parameter(
+                "controller.jump_nodes",
+                "int",
+                lambda: int(p[_P_NJUMP]),
+                self._set_jump_nodes,
+                0,
+                MAX_JUMP_NODES,
+                "",
+                "jump nodes per joint (k = 0 .. n-1); 0 is the standard NN",
+            )
+        )
+        add(
+            Parameter(
+                "controller.jump_basis",
+                "choice",
+                lambda: _name_of(BASIS_IDS, p[_P_BASIS]),
+                lambda v: p.__setitem__(_P_BASIS, BASIS_IDS[v]),
+                choices=tuple(BASIS_IDS),
+                doc="jump basis (4.8), (4.22), (4.46), (4.47)",
+            )
+        )
+        add(
+            Parameter(
+                "controller.hidden",
+                "int",
+                lambda: self._hidden,
+                self._set_hidden,
+                1,
+                100,
+                "",
+                "sigmoid hidden units L (re-initialises V1, W1)",
+            )
+        )
+        add(
+            Parameter(
+                "controller.nn",
+                "bool",
+                lambda: bool(p[_P_KIND] > 0.5),
+                lambda v: p.__setitem__(_P_KIND, float(v)),
+                doc="network on (off = PD only)",
+            )
+        )
+        add(
+            Parameter(
+                "friction.model",
+                "choice",
+                lambda: _name_of(MODEL_IDS, p[_P_FMODEL]),
+                lambda v: p.__setitem__(_P_FMODEL, MODEL_IDS[v]),
+                choices=tuple(MODEL_IDS),
+                doc="friction model (3.1) or Fig. 3.1",
+            )
+        )
+        units = {
+            "alpha0": "N m",
+            "alpha1": "N m",
+            "alpha2": "N m",
+            "beta1": "s/rad",
+            "beta2": "s/rad",
+        }
         for j in range(2):
             for c, name in enumerate(PARAMETER_NAMES):
-                add(Parameter(
-                    f"friction.joint{j + 1}.{name}", "float",
-                    lambda j=j, c=c: float(self._fric[j, c]),
-                    lambda v, j=j, c=c: self._fric.__setitem__((j, c), v),
-                    0.0, 1e3, units[name], f"{name} of joint {j + 1} (3.1)"))
-        for name, lo, hi, unit in (("m1", 0.01, 100.0, "kg"), ("m2", 0.01, 100.0, "kg"),
-                                   ("g", 0.0, 30.0, "m/s^2")):
+                add(
+                    Parameter(
+                        f"friction.joint{j + 1}.{name}",
+                        "float",
+                        lambda j=j, c=c: float(self._fric[j, c]),
+                        lambda v, j=j, c=c: self._fric.__setitem__((j, c), v),
+                        0.0,
+                        1e3,
+                        units[name],
+                        f"{name} of joint {j + 1} (3.1)",
+                    )
+                )
+        for name, lo, hi, unit in (
+            ("m1", 0.01, 100.0, "kg"),
+            ("m2", 0.01, 100.0, "kg"),
+            ("g", 0.0, 30.0, "m/s^2"),
+        ):
             idx = {"m1": 2, "m2": 3, "g": 4}[name]
-            add(Parameter(f"plant.{name}", "float", lambda idx=idx: float(self._plant_arr[idx]),
-                          lambda v, idx=idx: self._plant_arr.__setitem__(idx, v), lo, hi, unit,
-                          f"true plant {name} (the controller never sees it)"))
+            add(
+                Parameter(
+                    f"plant.{name}",
+                    "float",
+                    lambda idx=idx: float(self._plant_arr[idx]),
+                    lambda v, idx=idx: self._plant_arr.__setitem__(idx, v),
+                    lo,
+                    hi,
+                    unit,
+                    f"true plant {name} (the controller never sees it)",
+                )
+            )
         for fname in ("amplitude", "omega", "phase", "offset", "initial"):
             if hasattr(self.reference, fname):
-                add(Parameter(f"reference.{fname}", "vector",
-                              lambda f=fname: np.array(getattr(self.reference, f), dtype=float),
-                              lambda v, f=fname: setattr(self.reference, f, v),
-                              -100.0, 100.0, "", f"reference {fname}", width=2))
+                add(
+                    Parameter(
+                        f"reference.{fname}",
+                        "vector",
+                        lambda f=fname: np.array(getattr(self.reference, f), dtype=float),
+                        lambda v, f=fname: setattr(self.reference, f, v),
+                        -100.0,
+                        100.0,
+                        "",
+                        f"reference {fname}",
+                        width=2,
+                    )
+                )
 
     def _set_jump_nodes(self, n: int) -> None:
         old = int(self._p[_P_NJUMP])
@@ -447,13 +618,13 @@ _BASE_HEIGHT = 2.3  # [m] the shoulder sits above the floor so that the arm neve
 
 def _arm_bodies(p: TwoLinkArmParams) -> list[Body]:
     return [
-        Body("pedestal", "box", (0.3, 0.3, _BASE_HEIGHT), 0x555b66),
-        Body("link1", "box", (p.a1, 0.08, 0.08), 0x3b82f6),
-        Body("link2", "box", (p.a2, 0.07, 0.07), 0xf59e0b),
-        Body("joint1", "cylinder", (0.09, 0.14), 0x1f2937),
-        Body("joint2", "cylinder", (0.08, 0.13), 0x1f2937),
-        Body("mass1", "sphere", (0.11,), 0x1e40af),
-        Body("mass2", "sphere", (0.10,), 0xb45309),
+        Body("pedestal", "box", (0.3, 0.3, _BASE_HEIGHT), 0x555B66),
+        Body("link1", "box", (p.a1, 0.08, 0.08), 0x3B82F6),
+        Body("link2", "box", (p.a2, 0.07, 0.07), 0xF59E0B),
+        Body("joint1", "cylinder", (0.09, 0.14), 0x1F2937),
+        Body("joint2", "cylinder", (0.08, 0.13), 0x1F2937),
+        Body("mass1", "sphere", (0.11,), 0x1E40AF),
+        Body("mass2", "sphere", (0.10,), 0xB45309),
     ]
 
 

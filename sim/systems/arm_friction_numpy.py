@@ -23,9 +23,15 @@ from sim.systems.arm_friction import ArmFrictionSimulation
 def _terms(p, q, v):
     a1, a2, m1, m2, g = p
     c2, s2 = np.cos(q[1]), np.sin(q[1])
-    M = np.array([[(m1 + m2) * a1**2 + m2 * a2**2 + 2 * m2 * a1 * a2 * c2,
-                   m2 * a2**2 + m2 * a1 * a2 * c2],
-                  [m2 * a2**2 + m2 * a1 * a2 * c2, m2 * a2**2]])
+    M = np.array(
+        [
+            [
+                (m1 + m2) * a1**2 + m2 * a2**2 + 2 * m2 * a1 * a2 * c2,
+                m2 * a2**2 + m2 * a1 * a2 * c2,
+            ],
+            [m2 * a2**2 + m2 * a1 * a2 * c2, m2 * a2**2],
+        ]
+    )
     k = m2 * a1 * a2 * s2
     Vm = np.array([[-k * v[1], -k * (v[0] + v[1])], [k * v[0], 0.0]])
     c12 = np.cos(q[0] + q[1])
@@ -124,8 +130,9 @@ def smoothed_rhs(sim: ArmFrictionSimulation, eps: float):
             dy[4 + nw1 : 4 + nw1 + n1] = dV1.ravel()
             dy[4 + nw1 + n1 :] = dW2.ravel()
         M, Vm, G = _terms(p, q, v)
-        F = np.array([friction_magnitude(model, fric[j], abs(v[j])) * np.tanh(v[j] / eps)
-                      for j in range(2)])
+        F = np.array(
+            [friction_magnitude(model, fric[j], abs(v[j])) * np.tanh(v[j] / eps) for j in range(2)]
+        )
         dy[0:2] = v
         dy[2:4] = np.linalg.solve(M, tau - Vm @ v - G - F)
         return dy

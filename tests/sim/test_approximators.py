@@ -24,9 +24,11 @@ def test_jump_basis_formulas():
     z = 0.7
     assert jump_activation(BASIS_IDS["polynomial"], 3, z, False) == pytest.approx(z**3 / 6)
     assert jump_activation(BASIS_IDS["sigmoid_jump"], 2, z, False) == pytest.approx(
-        (1 - math.exp(-z)) ** 2)
+        (1 - math.exp(-z)) ** 2
+    )
     assert jump_activation(BASIS_IDS["sigmoid_ratio"], 2, z, False) == pytest.approx(
-        ((1 - math.exp(-z)) / (1 + math.exp(-z))) ** 2)
+        ((1 - math.exp(-z)) / (1 + math.exp(-z))) ** 2
+    )
     assert jump_activation(BASIS_IDS["tanh"], 3, z, False) == pytest.approx(math.tanh(z) ** 3)
 
 
@@ -35,12 +37,12 @@ def test_param_jacobian_matches_finite_differences():
     V, W, x = rng.normal(size=(4, 5)), rng.normal(size=(6, 2)), rng.normal(size=3)
     dW, dV = param_jacobian(x, V, W)
     h = 1e-6
-    for (a, b) in [(0, 0), (3, 1), (5, 0)]:
+    for a, b in [(0, 0), (3, 1), (5, 0)]:
         Wp = W.copy()
         Wp[a, b] += h
         fd = (predict(x, V, Wp) - predict(x, V, W))[0] / h
         np.testing.assert_allclose(dW[a, :, b], fd, atol=1e-6)
-    for (a, b) in [(0, 0), (2, 4), (3, 2)]:
+    for a, b in [(0, 0), (2, 4), (3, 2)]:
         Vp = V.copy()
         Vp[a, b] += h
         fd = (predict(x, Vp, W) - predict(x, V, W))[0] / h

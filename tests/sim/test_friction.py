@@ -25,7 +25,8 @@ def test_magnitudes_of_the_paper_model():
     assert friction_magnitude(scv, p, 0.0) == pytest.approx(36.1)
     assert friction_magnitude(scv, p, 1e-9) == pytest.approx(35.0)
     assert friction_magnitude(MODEL_IDS["stribeck_viscous"], p, 2.0) == pytest.approx(
-        35 + 1.1 * np.exp(-100) + 1.8)
+        35 + 1.1 * np.exp(-100) + 1.8
+    )
 
 
 @pytest.mark.parametrize("seed", range(25))
@@ -46,8 +47,12 @@ def test_set_valued_update_is_the_convex_minimiser(seed):
         d = x - v_free
         return 0.5 * d @ M @ d + bound @ np.abs(x)
 
-    best = minimize(J, np.zeros(n), method="Nelder-Mead",
-                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 20000})
+    best = minimize(
+        J,
+        np.zeros(n),
+        method="Nelder-Mead",
+        options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 20000},
+    )
     assert J(v) <= best.fun + 1e-9, f"not the minimiser: J={J(v)} > {best.fun}"
     np.testing.assert_allclose(M @ (v - v_free), -p, atol=1e-12)
     for i in range(n):

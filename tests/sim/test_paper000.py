@@ -127,5 +127,6 @@ def test_every_lesson_builds_and_poses_are_rigid(lessons_dir):
         poses = sim.body_poses()
         assert poses.shape == (len(sim.bodies), 4, 4)
         R = poses[:, :3, :3]
-        np.testing.assert_allclose(R @ R.transpose(0, 2, 1), np.broadcast_to(np.eye(3), R.shape),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            R @ R.transpose(0, 2, 1), np.broadcast_to(np.eye(3), R.shape), atol=1e-12
+        )

@@ -25,10 +25,15 @@ def test_closed_form_matches_pinocchio(model_data, q, qdot):
     M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
     np.testing.assert_allclose(M, M_pin, atol=1e-10, err_msg="M(q) differs from pin.crba")
     nle = pin.nonLinearEffects(model, data, q, qdot)
-    np.testing.assert_allclose(Vm @ qdot + G, nle, atol=1e-10,
-                               err_msg="Vm qdot + G differs from pin.nonLinearEffects")
-    np.testing.assert_allclose(G, pin.computeGeneralizedGravity(model, data, q), atol=1e-10,
-                               err_msg="G(q) differs from pin.computeGeneralizedGravity")
+    np.testing.assert_allclose(
+        Vm @ qdot + G, nle, atol=1e-10, err_msg="Vm qdot + G differs from pin.nonLinearEffects"
+    )
+    np.testing.assert_allclose(
+        G,
+        pin.computeGeneralizedGravity(model, data, q),
+        atol=1e-10,
+        err_msg="G(q) differs from pin.computeGeneralizedGravity",
+    )
 
 
 @pytest.mark.parametrize("q,qdot", STATES[20:30])

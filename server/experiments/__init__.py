@@ -1,0 +1,22 @@
+"""Experiment schemas and builders, one module per system (``experiment.system``).
+
+Each module defines a pydantic experiment model whose ``system`` field is a Literal
+and whose ``controllers`` is a mapping name -> controller spec, plus
+``build(experiment, name) -> sim.simulate.Simulation``.  To add a paper, write its
+module and add one line to ``SYSTEMS``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Union
+
+from pydantic import Field
+
+from server.experiments import two_link_arm
+
+#: experiment model -> builder; the model's `system` Literal is the key in lesson files.
+SYSTEMS = {
+    two_link_arm.ArmExperiment: two_link_arm.build,
+}
+
+Experiment = Annotated[Union[tuple(SYSTEMS)], Field(discriminator="system")]  # noqa: UP007
