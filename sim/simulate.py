@@ -69,12 +69,16 @@ class Divergence:
 @dataclass(frozen=True)
 class Body:
     """A rigid body of the 3D view. shape: box (size = lx, ly, lz) | cylinder (radius,
-    length along y) | sphere (radius,); colour 0xRRGGBB; sizes [m]."""
+    length along y) | sphere (radius,) | line (a polyline through ``points`` (N, 3) in
+    the body frame, e.g. a reference path on the floor); colour 0xRRGGBB; sizes [m];
+    opacity in (0, 1]."""
 
     name: str
     shape: str
     size: tuple[float, ...]
     color: int
+    points: tuple[tuple[float, float, float], ...] = ()
+    opacity: float = 1.0
 
 
 @dataclass

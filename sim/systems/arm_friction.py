@@ -109,7 +109,8 @@ def _frobenius(A):
     return np.sqrt(acc)
 
 
-@njit(cache=True, error_model="numpy")
+# nogil: the server steps sessions on worker threads, which then really run in parallel.
+@njit(cache=True, error_model="numpy", nogil=True)
 def _advance_kernel(
     n,
     k0,
