@@ -16,6 +16,15 @@ function lessonCard(lesson) {
   const p = document.createElement("p");
   p.textContent = lesson.summary ?? "";
   li.append(h, p);
+  // A lesson file with errors is still listed, so the instructor sees it; its
+  // page explains what is wrong.
+  if (lesson.broken) {
+    li.classList.add("broken");
+    const warn = document.createElement("p");
+    warn.className = "lesson-broken";
+    warn.textContent = "This lesson file has errors and cannot run yet.";
+    li.append(warn);
+  }
   return li;
 }
 

@@ -53,10 +53,12 @@ class Control {
     const label = document.createElement("label");
     label.htmlFor = id;
     label.textContent = spec.label ?? spec.id;
-    if (spec.target) {
+    // Say which run a control acts on, unless the instructor's label already does.
+    const targetLabel = spec.target ? runLabels[spec.target] ?? spec.target : null;
+    if (targetLabel && !label.textContent.includes(targetLabel)) {
       const t = document.createElement("span");
       t.className = "control-target";
-      t.textContent = ` (${runLabels[spec.target] ?? spec.target})`;
+      t.textContent = ` (${targetLabel})`;
       label.append(t);
     }
 

@@ -49,7 +49,7 @@ function hideDiverged() {
 
 function showDiverged(msg, runLabel) {
   banners.diverged.querySelector("[data-role=title]").textContent =
-    `The simulation of ${runLabel} became unstable at t = ${Number(msg.t).toFixed(2)} s and was paused.`;
+    `The simulation of ${runLabel} became unstable at t = ${Number(msg.t).toFixed(msg.t < 1 ? 3 : 2)} s and was paused.`;
   banners.diverged.querySelector("[data-role=message]").textContent = msg.message ?? "";
   banners.diverged.querySelector("[data-role=advice]").textContent = msg.advice ?? "";
   banners.diverged.hidden = false;
@@ -83,6 +83,7 @@ function onHello(msg) {
   narrative.setSteps(lesson.steps ?? []);
   controls.build(msg);
   plots.build(msg);
+  viewer.reframe();
   transport.setState(msg.state);
   transport.setSpeed(msg.speed);
   hideDiverged();

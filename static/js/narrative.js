@@ -34,7 +34,7 @@ export function renderMarkdown(text) {
 }
 
 // A step is Markdown text, or an object {title, text|body|markdown|content}.
-function stepParts(step, index) {
+function stepParts(step) {
   if (typeof step === "string") return { title: null, text: step };
   return {
     title: step?.title ?? null,
@@ -58,8 +58,8 @@ export class Narrative {
   // Keep the student's place across a reconnect when the lesson is unchanged.
   setSteps(steps) {
     const keep = steps?.length === this.steps.length ? this.index : 0;
-    this.steps = (steps ?? []).map((s, i) => {
-      const { title, text } = stepParts(s, i);
+    this.steps = (steps ?? []).map((s) => {
+      const { title, text } = stepParts(s);
       return { title, html: renderMarkdown(text) };
     });
     this.show(keep);
@@ -68,8 +68,12 @@ export class Narrative {
   show(i) {
     const n = this.steps.length;
     this.index = Math.max(0, Math.min(i, n - 1));
+    const hadFocus = document.activeElement;
     this.prev.disabled = this.index <= 0;
     this.next.disabled = this.index >= n - 1;
+    // A keyboard user at the first/last step keeps focus on the other button.
+    if (hadFocus === this.next && this.next.disabled && !this.prev.disabled) this.prev.focus();
+    if (hadFocus === this.prev && this.prev.disabled && !this.next.disabled) this.next.focus();
     this.counter.textContent = n ? `Step ${this.index + 1} of ${n}` : "";
     this.body.replaceChildren();
     if (!n) return;

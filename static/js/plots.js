@@ -11,7 +11,7 @@ import uPlot from "/vendor/uplot/uPlot.esm.js";
 const WINDOW_S = 10;
 const PLOT_HEIGHT = 200;
 // Columns of one run on one plot differ by dash pattern; runs differ by colour.
-const DASHES = [[], [7, 4], [2, 3], [10, 3, 2, 3]];
+const DASHES = [[], [7, 4], [2, 3], [10, 3, 2, 3], [14, 4], [4, 2, 4, 2, 1, 2]];
 
 // "q[1]" -> {name: "q", col: 1}; "e" -> {name: "e", col: null} (all columns).
 export function parseSignalSpec(spec) {
@@ -27,10 +27,13 @@ export function cssColour(c, fallback = "#444") {
   return typeof c === "string" && c ? c : fallback;
 }
 
+// "e joint 1" for a column of a vector signal; a scalar's own label ("||W1||") alone.
 function columnLabel(name, info, col) {
   const label = info?.labels?.[col];
-  if (label) return String(label).includes(name) ? String(label) : `${name} ${label}`;
-  return (info?.width ?? 1) > 1 ? `${name}[${col}]` : name;
+  const width = info?.width ?? 1;
+  if (!label) return width > 1 ? `${name}[${col}]` : name;
+  if (width === 1 || String(label).includes(name)) return String(label);
+  return `${name} ${label}`;
 }
 
 // A frame's samples for one signal are column-major ([[col0...], [col1...]]).
@@ -48,41 +51,45 @@ function columnOf(block, col, width, nt) {
 class LivePlot {
   constructor(container, spec, hello) {
     this.spec = spec;
-    this.series = []; // {run, signal, col}
+    this.series = []; // {run, signal, col, width}, in the order of the uPlot series
     const runNames = new Set(spec.runs?.length ? spec.runs : hello.runs.map((r) => r.name));
     const runs = hello.runs.filter((r) => runNames.has(r.name));
     const manyRuns = runs.length > 1;
-    const uSeries = [{ label: "t [s]", value: (u, v) => (v == null ? "–" : v.toFixed(2)) }];
 
-    for (const run of runs) {
-      let k = 0;
-      for (const s of spec.signals) {
-        const { name, col } = parseSignalSpec(s);
-        const info = hello.signals?.[name];
-        if (!info) {
-          console.warn(`adaptlab: plot ${spec.id} asks for unknown signal ${name}`);
-          continue;
-        }
-        // hello.signals[name].runs says which runs have this signal (a PD run has no f_hat).
-        if (Array.isArray(info.runs) && !info.runs.includes(run.name)) continue;
-        const cols = col === null ? [...Array(info.width ?? 1).keys()] : [col];
-        for (const c of cols) {
-          const label = columnLabel(name, info, c);
-          this.series.push({ run: run.name, signal: name, col: c, width: info.width ?? 1 });
-          uSeries.push({
-            label: manyRuns ? `${run.label ?? run.name}: ${label}` : label,
-            stroke: cssColour(run.color),
-            // Ghost runs are see-through in 3D; on a plot they only get a thinner line,
-            // a faded curve would be hard to compare.
-            width: run.ghost ? 1.25 : 1.75,
-            dash: DASHES[k % DASHES.length],
-            spanGaps: false,
-            value: (u, v) => (v == null ? "–" : Number(v).toPrecision(4)),
-          });
-          k += 1;
-        }
+    // The plotted columns, each with its own dash pattern, the same for every run:
+    // the colour says which run, the dash says which signal/joint.
+    const columns = [];
+    for (const s of spec.signals) {
+      const { name, col } = parseSignalSpec(s);
+      const info = hello.signals?.[name];
+      if (!info) {
+        console.warn(`adaptlab: plot ${spec.id} asks for unknown signal ${name}`);
+        continue;
+      }
+      const width = info.width ?? 1;
+      for (const c of col === null ? [...Array(width).keys()] : [col]) {
+        columns.push({ name, col: c, width, info, label: columnLabel(name, info, c), dash: DASHES[columns.length % DASHES.length] });
       }
     }
+
+    const uSeries = [{ label: "t [s]" }];
+    for (const run of runs) {
+      for (const column of columns) {
+        // hello.signals[name].runs says which runs have this signal (a PD run has no f_hat).
+        if (Array.isArray(column.info.runs) && !column.info.runs.includes(run.name)) continue;
+        this.series.push({ run: run.name, signal: column.name, col: column.col, width: column.width });
+        uSeries.push({
+          label: manyRuns ? `${run.label ?? run.name}: ${column.label}` : column.label,
+          stroke: cssColour(run.color),
+          // Ghost runs are see-through in 3D; on a plot they only get a thinner line,
+          // a faded curve would be hard to compare.
+          width: run.ghost ? 1.25 : 1.75,
+          dash: column.dash,
+          spanGaps: false,
+        });
+      }
+    }
+    this.columns = columns;
 
     this.box = document.createElement("figure");
     this.box.className = "plot";
@@ -92,7 +99,7 @@ class LivePlot {
     caption.textContent = spec.unit ? `${spec.title ?? spec.id} [${spec.unit}]` : spec.title ?? spec.id;
     this.box.append(caption);
     const chartBox = document.createElement("div");
-    this.box.append(chartBox);
+    this.box.append(chartBox, this.makeKey(columns));
     container.append(this.box);
 
     this.clear();
@@ -109,7 +116,8 @@ class LivePlot {
           { label: "t [s]", labelSize: 20, size: 36 },
           { label: spec.unit ?? "", labelSize: 20, size: 60 },
         ],
-        legend: { live: true },
+        // One compact key per plot (below) instead of uPlot's run x signal legend.
+        legend: { show: false },
         cursor: { drag: { x: false, y: false } },
       },
       this.data,
@@ -120,6 +128,19 @@ class LivePlot {
       if (w > 0 && w !== this.chart.width) this.chart.setSize({ width: w, height: PLOT_HEIGHT });
     });
     this.resizer.observe(chartBox);
+  }
+
+  // The line style of each plotted signal/joint, drawn in neutral ink.
+  makeKey(columns) {
+    const key = document.createElement("ul");
+    key.className = "plot-key";
+    for (const column of columns) {
+      const li = document.createElement("li");
+      li.innerHTML = `<svg width="28" height="8" aria-hidden="true"><line x1="1" y1="4" x2="27" y2="4" stroke="currentColor" stroke-width="2" stroke-dasharray="${column.dash.join(" ")}"/></svg>`;
+      li.append(document.createTextNode(column.label));
+      key.append(li);
+    }
+    return key;
   }
 
   clear() {
@@ -184,7 +205,7 @@ export class PlotPanel {
       const item = document.createElement("li");
       item.dataset.run = run.name;
       const swatch = document.createElement("span");
-      swatch.className = "swatch" + (run.ghost ? " ghost" : "");
+      swatch.className = "swatch";
       swatch.style.background = cssColour(run.color);
       item.append(swatch, document.createTextNode(run.label ?? run.name));
       if (run.ghost) {

@@ -9,6 +9,7 @@ export class RobotViewer {
   constructor(element) {
     this.element = element;
     this.viewer = null;
+    this.reframe();
     if (typeof window.MeshCat === "undefined") {
       element.textContent = "The 3D viewer could not be loaded (/vendor/meshcat/main.min.js).";
       element.classList.add("viewer-missing");
@@ -22,6 +23,64 @@ export class RobotViewer {
       sizeToBox(w ?? element.clientWidth, h ?? element.clientHeight);
     new ResizeObserver(() => this.viewer.set_3d_pane_size()).observe(element);
     this.viewer.set_3d_pane_size();
+  }
+
+  // After a new `hello`, aim the camera at the robot again from the next frame on.
+  reframe() {
+    this.seen = null; // box of every body origin seen since: {lo: [x,y,z], hi: [x,y,z]}
+    this.framed = null; // the box the camera was last aimed at (with a margin)
+    this.autoFrame = true;
+  }
+
+  // meshcat's default camera sits 3 m along +x looking at the world origin; our
+  // robots stand elsewhere (an arm on a pedestal, a mobile base driving away).
+  // So the camera follows the box of all body positions seen so far: it looks
+  // at its middle from the side (-y), and backs off when a body leaves the box
+  // it was aimed at (an arm swinging up, a base driving off). It never zooms in
+  // again, and stops for good once the student drags or zooms the view.
+  followBodies(poses) {
+    let box = this.seen;
+    for (const m of Object.values(poses)) {
+      const p = [m[12], m[13], m[14]]; // translation of a column-major 4x4
+      if (!p.every(Number.isFinite)) continue;
+      // Robots stand on the floor (z = 0): keep it in view.
+      box ??= { lo: [p[0], p[1], 0], hi: [p[0], p[1], 0] };
+      for (let i = 0; i < 3; i++) {
+        box.lo[i] = Math.min(box.lo[i], p[i]);
+        box.hi[i] = Math.max(box.hi[i], p[i]);
+      }
+    }
+    this.seen = box;
+    if (!box) return;
+    const f = this.framed;
+    if (f && box.lo.every((v, i) => v >= f.lo[i]) && box.hi.every((v, i) => v <= f.hi[i])) return;
+    // Aim at the box grown by a margin, so slow growth does not move the camera every frame.
+    const size = Math.max(...box.hi.map((v, i) => v - box.lo[i]), 0.5);
+    const margin = 0.15 * size;
+    this.framed = { lo: box.lo.map((v) => v - margin), hi: box.hi.map((v) => v + margin) };
+    this.aimAt(this.framed);
+  }
+
+  // meshcat turns its whole scene so that z is up, and cancels that turn for the
+  // camera ("/Cameras/default/rotated"): camera and orbit target therefore live
+  // in three.js's y-up world, where a meshcat point (x, y, z) is (x, z, -y).
+  aimAt({ lo, hi }) {
+    const v = this.viewer;
+    if (!v.camera || !v.controls) return; // an unknown meshcat: keep its view
+    if (v.controls !== this.watchedControls) {
+      this.watchedControls = v.controls;
+      v.controls.addEventListener("start", () => {
+        this.autoFrame = false;
+      });
+    }
+    const centre = lo.map((x, i) => (x + hi[i]) / 2);
+    const radius = Math.hypot(...hi.map((x, i) => (x - lo[i]) / 2));
+    const d = 1.3 * radius + 0.3; // the default camera (75° field) sees about 1.5 d top to bottom
+    const yUp = ([x, y, z]) => [x, z, -y];
+    v.controls.target.set(...yUp(centre));
+    v.camera.position.set(...yUp([centre[0] + 0.3 * d, centre[1] - d, centre[2] + 0.2 * d]));
+    v.controls.update();
+    v.set_dirty();
   }
 
   // A `scene` message: meshcat commands (set_object, set_transform,
@@ -42,6 +101,7 @@ export class RobotViewer {
   // meshcat renders at most once per animation frame.
   applyPoses(poses) {
     if (!this.viewer || !poses) return;
+    if (this.autoFrame) this.followBodies(poses);
     for (const [path, matrix] of Object.entries(poses)) {
       this.viewer.handle_command({ type: "set_transform", path, matrix });
     }

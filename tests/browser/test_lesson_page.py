@@ -22,6 +22,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.error
 import urllib.request
@@ -72,12 +73,22 @@ class Server:
         self.port = port or _free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.proc: subprocess.Popen[bytes] | None = None
-        self.log = REPO / ".pytest_cache" / f"browser-server-{self.port}.log"
+        # The server's output, kept out of the repository, shown when it fails to start.
+        self.log = Path(tempfile.gettempdir()) / f"adaptlab-browser-server-{self.port}.log"
 
     def start(self) -> Server:
-        self.log.parent.mkdir(exist_ok=True)
-        cmd = [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1",
-               "--port", str(self.port), "--lessons", "lessons"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "serve",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(self.port),
+            "--lessons",
+            "lessons",
+        ]
         with open(self.log, "wb") as log:
             self.proc = subprocess.Popen(cmd, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + SERVER_START_TIMEOUT_S
@@ -90,8 +101,10 @@ class Server:
             except (urllib.error.URLError, ConnectionError, TimeoutError, json.JSONDecodeError):
                 time.sleep(0.25)
         self.stop()
-        pytest.fail(f"the server did not answer /api/lessons within "
-                    f"{SERVER_START_TIMEOUT_S:.0f} s:\n{self.output()}")
+        pytest.fail(
+            f"the server did not answer /api/lessons within "
+            f"{SERVER_START_TIMEOUT_S:.0f} s:\n{self.output()}"
+        )
 
     def output(self) -> str:
         try:
@@ -126,8 +139,10 @@ def base_url() -> Iterator[str]:
 @pytest.fixture(scope="module")
 def browser():
     if not CHROMIUM.exists():
-        pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium); "
-                    "browsers are never downloaded by these tests")
+        pytest.skip(
+            f"{CHROMIUM} is missing (apt-get install chromium); "
+            "browsers are never downloaded by these tests"
+        )
     with playwright_sync.sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
@@ -148,8 +163,10 @@ class Watched:
         page.on("request", lambda r: self.requests.append(r.url))
         page.on("websocket", lambda ws: self.requests.append(ws.url))
         page.on("requestfailed", lambda r: self.failed.append(f"{r.url}: {r.failure}"))
-        page.on("response", lambda r: r.status >= 400 and self.bad_responses.append(
-            f"{r.status} {r.url}"))
+        page.on(
+            "response",
+            lambda r: r.status >= 400 and self.bad_responses.append(f"{r.status} {r.url}"),
+        )
         page.on("console", lambda m: m.type == "error" and self.console_errors.append(m.text))
         page.on("pageerror", lambda e: self.console_errors.append(f"uncaught: {e}"))
 
@@ -222,7 +239,8 @@ async ([first, second]) => {
     colours.add(((a[i] >> 3) << 10) | ((a[i + 1] >> 3) << 5) | (a[i + 2] >> 3));
     const y = 0.299 * a[i] + 0.587 * a[i + 1] + 0.114 * a[i + 2];
     sum += y; sum2 += y * y;
-    const d = Math.max(Math.abs(a[i] - b[i]), Math.abs(a[i + 1] - b[i + 1]), Math.abs(a[i + 2] - b[i + 2]));
+    const d = Math.max(Math.abs(a[i] - b[i]), Math.abs(a[i + 1] - b[i + 1]),
+                       Math.abs(a[i + 2] - b[i + 2]));
     if (d > 24) changed++;
   }
   const mean = sum / n;
@@ -294,7 +312,9 @@ def test_lesson_page_draws_streams_and_reacts_to_jump_nodes(
     # Play (from the keyboard, as a student without a mouse would).
     page.locator("[data-testid=play]").focus()
     page.keyboard.press("Enter")
-    page.wait_for_function("() => window.adaptlab.lastFrame && window.adaptlab.lastFrame.state === 'playing'")
+    page.wait_for_function(
+        "() => window.adaptlab.lastFrame && window.adaptlab.lastFrame.state === 'playing'"
+    )
 
     # Plot data arrives, again and again.
     s0 = _adaptlab(page, "samplesReceived")
@@ -354,6 +374,24 @@ def test_lesson_page_draws_streams_and_reacts_to_jump_nodes(
             f"() => window.adaptlab.plots.latest({json.dumps(error_plots[0]['id'])})"
         )
         assert latest and any(v is not None for v in latest), f"no error samples drawn: {latest}"
+
+    # Speed: the server runs at the chosen speed and says so in every frame.
+    page.locator("[data-testid=speed]").select_option("2")
+    page.wait_for_function("() => window.adaptlab.lastFrame.speed === 2")
+
+    # The narrative steps forward and back; every step's math typesets cleanly.
+    counter = page.locator("[data-role=step-counter]")
+    n_steps = len(lesson["steps"])
+    for i in range(n_steps):
+        assert counter.inner_text() == f"Step {i + 1} of {n_steps}"
+        bad = narrative.locator(".katex-error")
+        assert bad.count() == 0, f"step {i + 1}: KaTeX could not parse {bad.first.inner_text()!r}"
+        if i + 1 < n_steps:
+            page.locator("[data-role=step-next]").click()
+    for _ in range(n_steps - 1):
+        page.locator("[data-role=step-prev]").click()
+    if n_steps:
+        assert counter.inner_text() == f"Step 1 of {n_steps}"
 
     # Reset rewinds the clock and clears the plots.
     t_before = _adaptlab(page, "lastFrame.t")
