@@ -55,6 +55,11 @@ def main(argv: list[str] | None = None) -> int:
 
     sub.add_parser("schema", help="regenerate lessons/lesson.schema.json")
 
+    p = sub.add_parser("studio", help="instructor's studio (viser) for one lesson")
+    p.add_argument("lesson", type=Path)
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
+
     args = parser.parse_args(argv)
     return {"serve": _serve, "run": _run, "check": _check, "approx": _approx, "schema": _schema}[
         args.command
@@ -160,6 +165,18 @@ def _schema(args) -> int:
 
     write_schema()
     print(f"wrote {SCHEMA_PATH}")
+    return 0
+
+
+def _studio(args) -> int:
+    from server.lesson import LessonError
+    from server.studio import run_studio
+
+    try:
+        run_studio(args.lesson, args.host, args.port)
+    except LessonError as exc:
+        print(exc, file=sys.stderr)
+        return 1
     return 0
 
 
