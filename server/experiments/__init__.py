@@ -12,11 +12,12 @@ from typing import Annotated, Union
 
 from pydantic import Field
 
-from server.experiments import two_link_arm
+from server.experiments import flexible_link, two_link_arm
 
 #: experiment model -> builder; the model's `system` Literal is the key in lesson files.
 SYSTEMS = {
     two_link_arm.ArmExperiment: two_link_arm.build,
+    flexible_link.FlexibleLinkExperiment: flexible_link.build,
 }
 
 Experiment = Annotated[Union[tuple(SYSTEMS)], Field(discriminator="system")]  # noqa: UP007
