@@ -1,0 +1,144 @@
+"""Unicycle mobile robot (Pioneer 2DX) with velocity inputs: De La Cruz & Carelli (2006).
+
+Paper 001 (Rossomando, Soria & Carelli 2013), eqs. (55)-(57), SPEC.md section 2(a).
+The printed equations are missing from the paper's text; the model below is the
+reconstruction of the spec [R] from the cited model (Martins et al. 2008):
+
+    x_p_dot = u cos(psi) - a w sin(psi) + delta_x                     (55) kinematics
+    y_p_dot = u sin(psi) + a w cos(psi) + delta_y
+    psi_dot = w
+    u_dot   = (th3/th1) w^2 - (th4/th1) u + u_ref/th1 + delta_u       (56) dynamics
+    w_dot   = -(th5/th2) u w - (th6/th2) w + w_ref/th2 + delta_w
+
+State x = [x_p, y_p, psi, u, w] : (5,) in [m, m, rad, m/s, rad/s]; (x_p, y_p) is the
+point of interest h, a = 0.2 m [A] ahead of the wheel-axle midpoint.  Inputs
+v_ref = [u_ref, w_ref] : (2,) [m/s, rad/s], the references of the robot's internal
+velocity loops, saturated at |u_ref| <= 0.75 m/s, |w_ref| <= 1.745 rad/s [A, Martins
+toolbox].  delta_u = delta_w = 0 [A]: the dynamic uncertainty is the mismatch of
+the identified parameters theta (Table 1 [P]) between the true and nominal robot.
+
+Kinematic uncertainty (the paper: "functions of slip velocities and orientation";
+the form is SPEC 2(a) [A]):
+
+    delta_x = -kappa_s u cos(psi) - nu_lat sin(psi)
+    delta_y = -kappa_s u sin(psi) + nu_lat cos(psi),   nu_lat = -kappa_lat u w
+
+kappa_s = 0.10 (10 % longitudinal slip), kappa_lat = 0.05 s (skid growing with the
+centripetal acceleration u w).
+
+Output y = [x_p, y_p] has relative degree 2 in each channel (SPEC 2(a), eq. (58)):
+
+    y_ddot = A(x) + B(x) v_ref     (slip-free part; the controllers use nominal theta)
+    B = [[cos psi / th1, -a sin psi / th2], [sin psi / th1, a cos psi / th2]],
+    det B = a / (th1 th2) != 0   (Assumption 4 of the paper).
+
+Pinocchio is not used (SPEC 2(f)): the model is phenomenological (theta lumps motor,
+PD-loop and mass properties), with no multibody part.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: Identified parameters theta = [th1 .. th6] of Table 1 [P]; units th1, th2 [s],
+#: th3 [s m/rad^2], th4, th6 [-], th5 [s/m].
+ROBOTS: dict[str, np.ndarray] = {
+    "pioneer_3dx": np.array([0.24089, 0.2424, -9.3603e-4, 0.99629, -3.725e-3, 1.0915]),
+    "pioneer_2dx": np.array([0.3037, 0.2768, -4.018e-4, 0.9835, -3.818e-3, 1.0725]),
+    "pioneer_2dx_4kg": np.array([0.1992, 0.13736, -1.954e-3, 0.9907, -1.554e-2, 0.9866]),
+}
+ROBOT_LABELS = {
+    "pioneer_3dx": "Pioneer 3DX",
+    "pioneer_2dx": "Pioneer 2DX",
+    "pioneer_2dx_4kg": "Pioneer 2DX + 4 kg load",
+}
+
+A_POI = 0.2  # [m] point of interest ahead of the axle [A] (Martins toolbox a = 0.2)
+U_MAX = 0.75  # [m/s] |u_ref| limit [A] (toolbox umax)
+W_MAX = 1.745  # [rad/s] |w_ref| limit [A] (toolbox wmax)
+DU_MAX = 0.3  # [m/s^2] optional |u_dot| limit [A] (toolbox dumax)
+DW_MAX = 1.745  # [rad/s^2] optional |w_dot| limit [A] (toolbox dwmax)
+KAPPA_S = 0.10  # [-] longitudinal slip [A]
+KAPPA_LAT = 0.05  # [s] lateral skid per unit centripetal acceleration [A]
+X0 = np.array([0.2, -0.2, 0.0, 0.0, 0.0])  # initial state [A]; the reference starts at 0
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def slip_velocity(x, kappa_s, kappa_lat, out):
+    """Kinematic uncertainty [delta_x, delta_y] : (2,) [m/s] of the slip model [A]."""
+    psi, u, w = x[2], x[3], x[4]
+    c, s = np.cos(psi), np.sin(psi)
+    nu_lat = -kappa_lat * u * w
+    out[0] = -kappa_s * u * c - nu_lat * s
+    out[1] = -kappa_s * u * s + nu_lat * c
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def unicycle_derivative(x, v, theta, a, kappa_s, kappa_lat, accel_limit, dx):
+    """dx/dt : (5,) of (55)-(56) for state x (5,), held input v = [u_ref, w_ref] (2,),
+    true parameters theta (6,), a [m]; slip model on when kappa_s or kappa_lat != 0;
+    accel_limit: clip |u_dot| <= DU_MAX, |w_dot| <= DW_MAX (optional toolbox limits)."""
+    psi, u, w = x[2], x[3], x[4]
+    c, s = np.cos(psi), np.sin(psi)
+    nu_lat = -kappa_lat * u * w
+    dx[0] = u * c - a * w * s - kappa_s * u * c - nu_lat * s
+    dx[1] = u * s + a * w * c - kappa_s * u * s + nu_lat * c
+    dx[2] = w
+    th1, th2, th3, th4, th5, th6 = theta[0], theta[1], theta[2], theta[3], theta[4], theta[5]
+    du = (th3 * w * w - th4 * u + v[0]) / th1
+    dw = (-th5 * u * w - th6 * w + v[1]) / th2
+    if accel_limit:
+        du = min(max(du, -DU_MAX), DU_MAX)
+        dw = min(max(dw, -DW_MAX), DW_MAX)
+    dx[3] = du
+    dx[4] = dw
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def rk4_step(x, v, theta, a, kappa_s, kappa_lat, accel_limit, dt, k1, k2, k3, k4, xs):
+    """One classical Runge-Kutta step of length dt [s] with v held (zero-order hold),
+    in place on x (5,); k1..k4, xs : (5,) work arrays."""
+    unicycle_derivative(x, v, theta, a, kappa_s, kappa_lat, accel_limit, k1)
+    for j in range(5):
+        xs[j] = x[j] + 0.5 * dt * k1[j]
+    unicycle_derivative(xs, v, theta, a, kappa_s, kappa_lat, accel_limit, k2)
+    for j in range(5):
+        xs[j] = x[j] + 0.5 * dt * k2[j]
+    unicycle_derivative(xs, v, theta, a, kappa_s, kappa_lat, accel_limit, k3)
+    for j in range(5):
+        xs[j] = x[j] + dt * k3[j]
+    unicycle_derivative(xs, v, theta, a, kappa_s, kappa_lat, accel_limit, k4)
+    for j in range(5):
+        x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def output_rate(x, a, out):
+    """y_dot = L_f h : (2,) [m/s], the slip-free kinematics of (55) from (psi, u, w)."""
+    psi, u, w = x[2], x[3], x[4]
+    c, s = np.cos(psi), np.sin(psi)
+    out[0] = u * c - a * w * s
+    out[1] = u * s + a * w * c
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def drift_and_gain(x, theta, a, A, B):
+    """A(x) (2,) [m/s^2] and B(x) (2, 2) of y_ddot = A + B v_ref for parameters theta
+    (SPEC 2(a), the Lie derivatives (58) [P/R]); slip is not part of this model."""
+    psi, u, w = x[2], x[3], x[4]
+    c, s = np.cos(psi), np.sin(psi)
+    th1, th2, th3, th4, th5, th6 = theta[0], theta[1], theta[2], theta[3], theta[4], theta[5]
+    fu = th3 / th1 * w * w - th4 / th1 * u  # u_dot with v_ref = 0
+    fw = -th5 / th2 * u * w - th6 / th2 * w  # w_dot with v_ref = 0
+    A[0] = fu * c - u * w * s - a * fw * s - a * w * w * c
+    A[1] = fu * s + u * w * c + a * fw * c - a * w * w * s
+    B[0, 0] = c / th1
+    B[0, 1] = -a * s / th2
+    B[1, 0] = s / th1
+    B[1, 1] = a * c / th2
+
+
+def axle_pose(x: np.ndarray, a: float = A_POI) -> tuple[float, float, float]:
+    """(x, y, psi) of the axle midpoint [m, m, rad]: the point of interest minus a ahead."""
+    return x[0] - a * np.cos(x[2]), x[1] - a * np.sin(x[2]), x[2]
