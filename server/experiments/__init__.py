@@ -12,13 +12,14 @@ from typing import Annotated, Union
 
 from pydantic import Field
 
-from server.experiments import flexible_link, two_link_arm, unicycle
+from server.experiments import dd_arm, flexible_link, two_link_arm, unicycle
 
 #: experiment model -> builder; the model's `system` Literal is the key in lesson files.
 SYSTEMS = {
     two_link_arm.ArmExperiment: two_link_arm.build,
     flexible_link.FlexibleLinkExperiment: flexible_link.build,
     unicycle.UnicycleExperiment: unicycle.build,
+    dd_arm.DDArmExperiment: dd_arm.build,
 }
 
 Experiment = Annotated[Union[tuple(SYSTEMS)], Field(discriminator="system")]  # noqa: UP007
