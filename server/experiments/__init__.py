@@ -12,7 +12,7 @@ from typing import Annotated, Union
 
 from pydantic import Field
 
-from server.experiments import dd_arm, flexible_link, two_link_arm, unicycle
+from server.experiments import dd_arm, flexible_link, mobile_manipulator, two_link_arm, unicycle
 
 #: experiment model -> builder; the model's `system` Literal is the key in lesson files.
 SYSTEMS = {
@@ -20,6 +20,7 @@ SYSTEMS = {
     flexible_link.FlexibleLinkExperiment: flexible_link.build,
     unicycle.UnicycleExperiment: unicycle.build,
     dd_arm.DDArmExperiment: dd_arm.build,
+    mobile_manipulator.MobileManipulatorExperiment: mobile_manipulator.build,
 }
 
 Experiment = Annotated[Union[tuple(SYSTEMS)], Field(discriminator="system")]  # noqa: UP007
