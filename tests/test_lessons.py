@@ -33,7 +33,7 @@ def test_bundled_lesson_validates_and_runs_two_seconds(path):
     assert check_against_simulations(lesson, str(path)) == []
     for name, res in run_headless(lesson.experiment, duration=2.0).items():
         assert res.diverged is None, f"{path.stem}/{name} diverged: {res.diverged}"
-        assert len(res.t) == 2000
+        assert len(res.t) == round(2.0 / lesson.experiment.dt), f"{path.stem}/{name}: rows"
         for sig, arr in res.signals.items():
             assert np.all(np.isfinite(arr)), f"{path.stem}/{name}: {sig} is not finite"
 
