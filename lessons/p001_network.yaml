@@ -1,5 +1,5 @@
 # Paper 001 (Rossomando, Soria & Carelli 2013): what the RBF compensator of the ANSMC learns.
-# dt = 1 ms for the lab's smoke test (see p001_race.yaml); the controllers sample at 0.1 s.
+# dt = 0.01 s as in the paper's simulation (see p001_race.yaml); the controllers sample at 0.1 s.
 title: "What does the network compensate?"
 summary: >
   The ANSMC's five-unit RBF network learns the part of the robot's behaviour that the
@@ -47,7 +47,7 @@ experiment:
   controllers:
     ansmc: {kind: ansmc, network: true}
     ansmc_no_network: {kind: ansmc, network: false}
-  dt: 0.001
+  dt: 0.01
   Ts: 0.1
   duration: 150
   seed: 0

@@ -1,9 +1,7 @@
 # Paper 001 (Rossomando, Soria & Carelli 2013), Sec. 7, Figs. 4-6: a Pioneer 2DX carrying
 # 4 kg follows a figure eight under three controllers that all believe it is unloaded.
-# dt: the paper's simulation integrates the plant at 0.01 s (SPEC 0); the lessons use 1 ms
-# so that the lab's 2-second smoke test sees 2000 rows.  The controllers still sample at
-# Ts = 0.1 s with a zero-order hold, and the 150 s error norms agree with dt = 0.01 s to
-# better than 0.1 %.
+# dt: the plant is integrated with RK4 at 0.01 s as in the paper's simulation (SPEC 0);
+# the controllers sample at Ts = 0.1 s with a zero-order hold.
 title: "Three controllers racing on the figure eight"
 summary: >
   A loaded Pioneer 2DX, 10 % wheel slip and a skid in the turns: feedback linearisation
@@ -54,7 +52,7 @@ experiment:
     ansmc: {kind: ansmc, nominal: pioneer_2dx}
     martins: {kind: martins, nominal: pioneer_2dx}
     flc: {kind: flc, nominal: pioneer_2dx}
-  dt: 0.001
+  dt: 0.01
   Ts: 0.1
   duration: 150
   seed: 0
