@@ -21,6 +21,7 @@ Routes
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import csv
 import gzip
 import hashlib
@@ -42,7 +43,7 @@ from fastapi.responses import Response
 from starlette.middleware.gzip import GZipMiddleware
 
 from server.protocol import ProtocolError, encode
-from server.session import Hub, ServerFull, pump
+from server.session import Hub, ServerFullError, pump
 from server.settings import Settings
 
 log = logging.getLogger("adaptlab.app")
@@ -177,7 +178,13 @@ class AssetFiles:
         """The file at ``relative`` (404 outside the directory or if missing)."""
         path = self._resolve(relative)
         stat = path.stat()
-        etag = '"' + hashlib.blake2s(f"{path}:{stat.st_mtime_ns}:{stat.st_size}".encode(), digest_size=8).hexdigest() + '"'
+        etag = (
+            '"'
+            + hashlib.blake2s(
+                f"{path}:{stat.st_mtime_ns}:{stat.st_size}".encode(), digest_size=8
+            ).hexdigest()
+            + '"'
+        )
         headers = {"ETag": etag, "Cache-Control": self.cache_control, "Vary": "Accept-Encoding"}
         if request.headers.get("if-none-match") == etag:
             return Response(status_code=304, headers=headers)
@@ -185,7 +192,9 @@ class AssetFiles:
         if media_type.startswith("text/"):
             media_type += "; charset=utf-8"
         wants_gzip = "gzip" in request.headers.get("accept-encoding", "")
-        compressible = media_type.startswith(_COMPRESSIBLE) and 1024 < stat.st_size <= self.MAX_CACHED_BYTES
+        compressible = (
+            media_type.startswith(_COMPRESSIBLE) and 1024 < stat.st_size <= self.MAX_CACHED_BYTES
+        )
         if wants_gzip and compressible:
             key = (path, stat.st_mtime_ns)
             with self._lock:
@@ -205,9 +214,7 @@ class AssetFiles:
 # ---------------------------------------------------------------------------------------
 
 
-def _headless(
-    lesson: Any, controller: str, duration: float, sample_hz: float
-) -> dict[str, Any]:
+def _headless(lesson: Any, controller: str, duration: float, sample_hz: float) -> dict[str, Any]:
     """Run one controller of ``lesson`` from t = 0 for ``duration`` [s]; signals every
     ``1/sample_hz`` [s] (at most every step). Non-finite rows (a divergence) are cut."""
     from server.experiment import build_simulations
@@ -283,6 +290,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         hub.start()
+        if settings.warm_up:
+            hub.warm_up(e.lesson for e in catalog.refresh().values() if e.lesson is not None)
         try:
             yield
         finally:
@@ -389,12 +398,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         name = controller or runs[0]
         if name not in lesson.experiment.controllers:
             raise HTTPException(
-                422, f"no controller {name!r} in {lesson_id} (it has {', '.join(lesson.experiment.controllers)})"
+                422,
+                f"no controller {name!r} in {lesson_id} "
+                f"(it has {', '.join(lesson.experiment.controllers)})",
             )
-        seconds = float(getattr(lesson.experiment, "duration", 10.0) if duration is None else duration)
+        seconds = float(
+            getattr(lesson.experiment, "duration", 10.0) if duration is None else duration
+        )
         if not (math.isfinite(seconds) and 0 < seconds <= settings.max_run_duration_s):
             raise HTTPException(
-                422, f"duration must be within (0, {settings.max_run_duration_s:g}] s, not {duration}"
+                422,
+                f"duration must be within (0, {settings.max_run_duration_s:g}] s, not {duration}",
             )
         rate = settings.run_sample_hz if hz is None else hz
         if not (math.isfinite(rate) and 0 < rate <= 1e6):
@@ -418,7 +432,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         await websocket.accept()
 
         async def refuse(code: Any, message: str, close_code: int) -> None:
-            await websocket.send_text(encode(ProtocolError(code, message, "lesson").to_message()).decode())
+            await websocket.send_text(
+                encode(ProtocolError(code, message, "lesson").to_message()).decode()
+            )
             await websocket.close(close_code)
 
         entry = await asyncio.to_thread(catalog.get, lesson_id)
@@ -430,7 +446,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return
         try:
             session = await hub.open(lesson_id, entry.lesson)
-        except ServerFull as exc:
+        except ServerFullError as exc:
             await refuse("server_full", f"{exc}; try again in a minute", 1013)
             return
         except Exception as exc:
@@ -454,19 +470,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         finally:
             hub.close(session)
             sender.cancel()
-            try:
+            # The sender ends by cancellation or by the socket having gone away.
+            with contextlib.suppress(asyncio.CancelledError, Exception):
                 await sender
-            except (asyncio.CancelledError, Exception):
-                pass
 
     return app
 
 
-def run_server(host: str | None = None, port: int | None = None, lessons_dir: Path | str | None = None) -> None:
+def run_server(
+    host: str | None = None, port: int | None = None, lessons_dir: Path | str | None = None
+) -> None:
     """Serve the lab with uvicorn until interrupted (``adaptlab serve``).
 
-    Arguments left None come from the ADAPTLAB_* environment or the defaults.
+    Arguments left None come from the ADAPTLAB_* environment or the defaults. With
+    ``ADAPTLAB_WORKERS`` > 1, that many processes share the port (the kernel spreads the
+    connections); each builds its app from the environment, so the arguments are passed
+    on as ADAPTLAB_* variables.
     """
+    import os
+
     import uvicorn
 
     overrides: dict[str, Any] = {}
@@ -476,19 +498,25 @@ def run_server(host: str | None = None, port: int | None = None, lessons_dir: Pa
         overrides["port"] = port
     if lessons_dir is not None:
         overrides["lessons_dir"] = Path(lessons_dir)
-    settings = Settings(**overrides)
+    settings = Settings(**overrides)  # validates before anything starts
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    app = create_app(settings)
-    uvicorn.run(
-        app,
-        host=settings.host,
-        port=settings.port,
+    options: dict[str, Any] = {
+        "host": settings.host,
+        "port": settings.port,
         # Anything much bigger than the protocol's own limit is hostile: close the socket
         # at the framing level instead of buffering it. Between the two limits the session
         # answers with a `too_large` error and carries on.
-        ws_max_size=max(65536, 16 * settings.max_message_bytes),
-        ws_ping_interval=20.0,
-        ws_ping_timeout=20.0,
-        log_level="info",
-        access_log=False,
-    )
+        "ws_max_size": max(65536, 16 * settings.max_message_bytes),
+        "ws": settings.ws_impl,
+        "ws_per_message_deflate": settings.ws_deflate,
+        "ws_ping_interval": 20.0,
+        "ws_ping_timeout": 20.0,
+        "log_level": "info",
+        "access_log": False,
+    }
+    if settings.workers > 1:
+        for key, value in overrides.items():
+            os.environ[f"ADAPTLAB_{key.upper()}"] = str(value)
+        uvicorn.run("server.app:create_app", factory=True, workers=settings.workers, **options)
+    else:
+        uvicorn.run(create_app(settings), **options)

@@ -172,7 +172,9 @@ def parse_client_message(
         speed = _finite_number(data["value"], "value")
         if not min_speed <= speed <= max_speed:
             raise ProtocolError(
-                "out_of_range", f"speed must be within {min_speed}..{max_speed}, not {speed}", "value"
+                "out_of_range",
+                f"speed must be within {min_speed}..{max_speed}, not {speed}",
+                "value",
             )
         return SetSpeed(speed)
     if kind == "set":
@@ -191,7 +193,9 @@ def parse_client_message(
             "bad_value", f"value must be a number, true/false or a string, not {value!r}", "value"
         )
     known = ", ".join(_KNOWN_TYPES)
-    raise ProtocolError("unknown_type", f"unknown message type {kind[:40]!r}; known: {known}", "type")
+    raise ProtocolError(
+        "unknown_type", f"unknown message type {kind[:40]!r}; known: {known}", "type"
+    )
 
 
 class RateLimiter:
@@ -252,10 +256,15 @@ def encode(message: dict[str, Any]) -> bytes:
     """JSON bytes of an outgoing message; raises NonFiniteError rather than send NaN/inf.
 
     Arrays are written by orjson directly (C-contiguous float64 or int), which is what
-    keeps a frame for 100 clients cheap.
+    keeps a frame for 100 clients cheap. orjson writes every NaN and infinity (Python or
+    numpy) as ``null``, so the check runs on the bytes that would go out: no ``null``
+    means nothing non-finite, whatever the message held. Only a message with a ``null``
+    (a legitimate None, or a non-finite number) pays for the walk over its values.
     """
-    _check_finite(message, message.get("type", "message"))
-    return orjson.dumps(message, option=ORJSON_OPTIONS)
+    data = orjson.dumps(message, option=ORJSON_OPTIONS)
+    if b"null" in data:
+        _check_finite(message, str(message.get("type", "message")))
+    return data
 
 
 def to_jsonable(value: Any) -> Any:

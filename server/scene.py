@@ -25,7 +25,8 @@ GHOST_OPACITY = 0.35
 
 class BodyLike(Protocol):
     """``sim.simulate.Body``: shape box (lx, ly, lz) | cylinder (radius, length along y)
-    | sphere (radius,); sizes [m]; colour 0xRRGGBB."""
+    | sphere (radius,) | line (polyline through ``points`` (N, 3) in the body frame);
+    sizes [m]; colour 0xRRGGBB; ``opacity`` in (0, 1] (optional)."""
 
     name: str
     shape: str
@@ -47,7 +48,7 @@ def _geometry(body: BodyLike) -> g.Geometry:
         return g.Cylinder(height=size[1], radius=size[0])
     if body.shape == "sphere":
         return g.Sphere(size[0])
-    raise ValueError(f"body {body.name!r}: unknown shape {body.shape!r} (box|cylinder|sphere)")
+    raise ValueError(f"body {body.name!r}: unknown shape {body.shape!r} (box|cylinder|sphere|line)")
 
 
 def _color(color: Any) -> int:
@@ -57,6 +58,29 @@ def _color(color: Any) -> int:
         r, gr, b = (int(round(255 * float(c))) if float(c) <= 1 else int(c) for c in color[:3])
         return (r << 16) | (gr << 8) | b
     return int(color)
+
+
+def _line(body: BodyLike, ghost: bool) -> dict[str, Any]:
+    """``set_object`` of a polyline. meshcat packs vertex arrays as msgpack binary, which
+    JSON cannot carry; three.js' loader also takes a plain list, so the packed array is
+    replaced by the same float32 numbers as a list."""
+    points = np.asarray(getattr(body, "points", ()), dtype=np.float32).reshape(-1, 3)
+    geometry = g.PointsGeometry(points.T)
+    material = g.LineBasicMaterial(
+        color=_color(body.color),
+        opacity=_opacity(body, ghost),
+        transparent=ghost or _opacity(body, False) < 1.0,
+    )
+    lowered = SetObject(g.Line(geometry, material)).lower()
+    for geometry_data in lowered["object"]["geometries"]:
+        position = geometry_data["data"]["attributes"]["position"]
+        position["array"] = [float(x) for x in points.ravel()]
+    return lowered
+
+
+def _opacity(body: BodyLike, ghost: bool) -> float:
+    own = float(getattr(body, "opacity", 1.0) or 1.0)
+    return own * GHOST_OPACITY if ghost else own
 
 
 def _plain(value: Any) -> Any:
@@ -84,14 +108,20 @@ def scene_commands(runs: Mapping[str, Sequence[BodyLike]]) -> list[dict[str, Any
     for index, (run, bodies) in enumerate(runs.items()):
         ghost = index > 0
         for body in bodies:
-            material = g.MeshLambertMaterial(
-                color=_color(body.color),
-                opacity=GHOST_OPACITY if ghost else 1.0,
-                # depthWrite off keeps a ghost from hiding the solid arm behind it.
-                transparent=ghost,
-                depthWrite=not ghost,
-            )
-            lowered = SetObject(_geometry(body), material, Path((ROOT, run, body.name))).lower()
+            path = Path((ROOT, run, body.name))
+            if body.shape == "line":
+                lowered = _line(body, ghost)
+                lowered["path"] = path.lower()
+            else:
+                opacity = _opacity(body, ghost)
+                material = g.MeshLambertMaterial(
+                    color=_color(body.color),
+                    opacity=opacity,
+                    # depthWrite off keeps a ghost from hiding the solid arm behind it.
+                    transparent=opacity < 1.0,
+                    depthWrite=opacity >= 1.0,
+                )
+                lowered = SetObject(_geometry(body), material, path).lower()
             commands.append(_plain(lowered))
     # The viewer ships with a floor grid and axes; make sure both are on.
     commands.append(SetProperty("visible", True, Path(("Grid",))).lower())

@@ -2,20 +2,23 @@
 
 Threading model (why it looks like this)
 ----------------------------------------
-* The asyncio event loop does websocket I/O and parses/validates client messages.
-* Everything that touches a ``Simulation`` runs on a *sim worker* thread. A session is
-  pinned to one worker (a single-thread executor), so its commands, steps and frames
-  are serialised without locks and a control change always lands *between* two
-  ``sim.step`` calls.
-* ONE scheduler task (:meth:`Hub.run`) ticks at ``frame_hz``. Each tick hands every
-  worker the batch of its sessions; a worker applies pending commands, steps every
-  playing session by ``speed * elapsed / dt`` steps (elapsed capped at
-  ``max_catchup_s``) and builds its frame. Results go back to the loop with one
-  ``call_soon_threadsafe`` per batch, which keeps per-session order.
-* If the stepping a tick asks for exceeds the worker's time budget (a full class on a
-  small machine), every session on that worker is slowed by the same factor, so frames
-  keep coming at ``frame_hz`` and the simulation runs slower than real time instead of
-  the page stuttering.
+* ONE scheduler task per server process (:meth:`Hub.run`) ticks at ``frame_hz``. Each
+  tick applies the pending commands of every session, steps every playing session by
+  ``speed * elapsed / dt`` steps (elapsed capped at ``max_catchup_s``, the fraction
+  carried to the next tick) and builds its frame.
+* Everything that touches a ``Simulation`` runs on the session's *worker*. By default
+  (``sim_threads = 0``) that is the event loop itself, between I/O: the compiled core
+  is fast and most of a frame's cost is Python, so a thread would only fight the loop
+  for the GIL (each hand-over can wait the 5 ms switch interval: late frames). More
+  cores are used by more processes (``Settings.workers``), sessions being independent.
+  With ``sim_threads > 0`` a session is pinned to one single-thread executor, so its
+  commands, steps and frames stay serialised without locks either way, and a control
+  change always lands *between* two ``sim.step`` calls.
+* A valid client message is answered at once, not at the next tick: the command is
+  applied, a playing session is stepped up to now, and an ack plus a frame go out.
+* If the stepping a tick asks for exceeds the worker's time budget (``tick_budget``),
+  every session on that worker is slowed by the same factor, so frames keep coming at
+  ``frame_hz`` and the simulation runs slower than real time instead of stuttering.
 * Each connection has an :class:`Outbox`: control messages (hello, scene, ack, error,
   diverged) are queued in order; frames are *merged*: a newer frame replaces the poses
   of an unsent one and appends its plot samples, so a slow client gets fewer, larger
@@ -25,14 +28,16 @@ Threading model (why it looks like this)
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import itertools
 import logging
 import math
+import os
 import time
 import uuid
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -62,6 +67,8 @@ RUN_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
 """Plot colour of the n-th run when the lesson gives none (matplotlib's tab10 order)."""
 
 _SIGNAL_INDEX_SUFFIX = "["
+POSE_DECIMALS = 5
+"""Pose entries are rounded to 1e-5 (m, or a rotation-matrix entry) before sending."""
 
 
 def plotted_signal_names(plots: Iterable[Any], runs: Sequence[str]) -> dict[str, list[str]]:
@@ -126,9 +133,7 @@ def validate_control_value(control: Any, value: bool | int | float | str) -> Any
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         unit = getattr(control, "unit", "") or ""
         span = f"{lo if lo is not None else '-inf'}..{hi if hi is not None else 'inf'}"
-        raise ProtocolError(
-            "out_of_range", f"{cid} must be within {span} {unit}".rstrip(), "value"
-        )
+        raise ProtocolError("out_of_range", f"{cid} must be within {span} {unit}".rstrip(), "value")
     return value
 
 
@@ -248,7 +253,7 @@ class Session:
         lesson: Any,
         sims: Mapping[str, Any],
         settings: Settings,
-        worker: ThreadPoolExecutor,
+        worker: Executor,
     ) -> None:
         if not sims:
             raise ValueError(f"lesson {lesson_id!r} has no run to simulate")
@@ -258,7 +263,7 @@ class Session:
         self.sims = dict(sims)
         self.settings = settings
         self.worker = worker
-        self.outbox = Outbox(0)  # replaced by attach(); keeps the type simple
+        self.outbox = Outbox(0)  # Hub.open gives it the real one once hello is built
         self.limiter = RateLimiter(settings.max_messages_per_second)
         self.closed = False
 
@@ -273,9 +278,7 @@ class Session:
         self.controls = {c.id: c for c in getattr(lesson, "controls", None) or ()}
         plots = getattr(lesson, "plots", None) or ()
         self.runs = self._run_infos(plotted_signal_names(plots, list(self.sims)))
-        self.paths = {
-            run: scene.pose_paths(run, sim.bodies) for run, sim in self.sims.items()
-        }
+        self.paths = {run: scene.pose_paths(run, sim.bodies) for run, sim in self.sims.items()}
 
         # Playback state, owned by the worker after construction.
         self.state: State = "playing" if settings.start_playing else "paused"
@@ -285,6 +288,7 @@ class Session:
         self.carry = 0.0  # fractional step left over from the last tick
         self.last_wall: float | None = None
         self.cost_per_step = 0.0  # EMA of wall seconds per step of *all* runs
+        self._timed_once = False
         self.divergence: Message | None = None
         self.pending: deque[_Command] = deque()
         self._sent_poses: dict[str, np.ndarray] = {}
@@ -410,7 +414,9 @@ class Session:
         if control is None:
             known = ", ".join(self.controls) or "none"
             raise ProtocolError(
-                "unknown_control", f"no control {message.id[:40]!r} in this lesson (known: {known})", "id"
+                "unknown_control",
+                f"no control {message.id[:40]!r} in this lesson (known: {known})",
+                "id",
             )
         value = validate_control_value(control, message.value)
         return _Command("set", value, control)
@@ -496,8 +502,14 @@ class Session:
         blocks = {run: sim.step(n) for run, sim in self.sims.items()}
         if n > 0:
             cost = (time.perf_counter() - started) / n
-            # The EMA smooths GC pauses; the hub uses it to share the worker's budget.
-            self.cost_per_step = cost if self.cost_per_step == 0 else 0.8 * self.cost_per_step + 0.2 * cost
+            if not self._timed_once:
+                # The first call may load or compile the numba kernel: not a step cost.
+                self._timed_once = True
+            elif self.cost_per_step == 0.0:
+                self.cost_per_step = cost
+            else:
+                # The EMA smooths GC pauses; the hub uses it to share the worker's budget.
+                self.cost_per_step = 0.8 * self.cost_per_step + 0.2 * cost
         out: list[Message] = []
         k = n
         reason: tuple[str, Any] | None = None
@@ -516,9 +528,15 @@ class Session:
             self.divergence = {
                 "type": "diverged",
                 "run": run,
-                "t": float(why.t) if why is not None and math.isfinite(why.t) else self.rows_done * self.dt,
-                "message": str(getattr(why, "message", "the simulation produced a non-finite value")),
-                "advice": str(getattr(why, "advice", "reset, then lower the gain or learning rate you raised")),
+                "t": float(why.t)
+                if why is not None and math.isfinite(why.t)
+                else self.rows_done * self.dt,
+                "message": str(
+                    getattr(why, "message", "the simulation produced a non-finite value")
+                ),
+                "advice": str(
+                    getattr(why, "advice", "reset, then lower the gain or learning rate you raised")
+                ),
             }
             frame["state"] = "paused"
             out.append(frame)
@@ -535,12 +553,15 @@ class Session:
         if blocks is None or k <= start:
             samples = {"t": np.empty(0)}
             for run in self.runs:
-                samples[run.name] = {name: np.empty((self.sims[run.name].signals[name].width, 0)) for name in run.signals}
+                samples[run.name] = {
+                    name: np.empty((self.sims[run.name].signals[name].width, 0))
+                    for name in run.signals
+                }
         else:
             first = blocks[self.runs[0].name]
-            samples = {"t": np.ascontiguousarray(first[start:k:self.decimation, 0])}
+            samples = {"t": np.ascontiguousarray(first[start : k : self.decimation, 0])}
             for run in self.runs:
-                rows = blocks[run.name][start:k:self.decimation]
+                rows = blocks[run.name][start : k : self.decimation]
                 signals = self.sims[run.name].signals
                 samples[run.name] = {
                     name: np.ascontiguousarray(
@@ -552,14 +573,20 @@ class Session:
         # (a pedestal never moves, a paused arm neither), and a reset clears the memory.
         poses: dict[str, np.ndarray] = {}
         for run, sim in self.sims.items():
-            matrices = scene.column_major(sim.body_poses())
+            # 10 um / 1e-5 rad is far below a pixel; the rounding halves the JSON and lets
+            # a body at rest compare equal to its last pose.
+            matrices = np.round(scene.column_major(sim.body_poses()), POSE_DECIMALS)
             if not np.isfinite(matrices).all():  # a diverged arm keeps its last drawn pose
                 continue
-            for path, matrix in zip(self.paths[run], matrices, strict=True):
-                last = self._sent_poses.get(path)
-                if last is None or not np.array_equal(last, matrix):
-                    poses[path] = matrix
-                    self._sent_poses[path] = matrix
+            last = self._sent_poses.get(run)
+            if last is None:
+                moved = range(len(matrices))
+            else:
+                moved = np.flatnonzero((matrices != last).any(axis=1)).tolist()
+            paths = self.paths[run]
+            for index in moved:
+                poses[paths[index]] = matrices[index]
+            self._sent_poses[run] = matrices
         return {
             "type": "frame",
             "seq": self.seq,
@@ -620,7 +647,25 @@ def _described_runs(lesson: Any) -> dict[str, dict[str, Any]]:
 # ---------------------------------------------------------------------------------------
 
 
-class ServerFull(RuntimeError):
+class InlineExecutor(Executor):
+    """Runs each job at once on the calling (event loop) thread.
+
+    The default: the compiled core holds the GIL, so a sim thread would only fight the
+    event loop for it (every hand-over waits up to the 5 ms switch interval, which showed
+    as late frames under load). One process then steps on its loop between I/O; more
+    cores are used by more server processes (Settings.workers).
+    """
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        future: Future[Any] = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            future.set_exception(exc)
+        return future
+
+
+class ServerFullError(RuntimeError):
     """Settings.max_sessions sessions are open."""
 
 
@@ -635,16 +680,22 @@ class Hub:
         self.settings = settings
         self._build = build
         self.sessions: dict[str, Session] = {}
-        self.workers = [
-            ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"adaptlab-sim-{i}")
-            for i in range(settings.sim_threads)
-        ]
+        self.workers: list[Executor] = (
+            [
+                ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"adaptlab-sim-{i}")
+                for i in range(settings.sim_threads)
+            ]
+            if settings.sim_threads > 0
+            else [InlineExecutor()]
+        )
         self._next_worker = itertools.cycle(range(len(self.workers)))
         self._loop: asyncio.AbstractEventLoop | None = None
         self._task: asyncio.Task[None] | None = None
         self.ticks = 0
         self.last_tick_s = 0.0  # wall time the last tick took [s]
-        self.slowdown = 1.0  # smallest share of real time granted in the last tick
+        self.recent_scale: deque[float] = deque(maxlen=600)  # share of real time granted
+        self.recent_ticks_s: deque[float] = deque(maxlen=600)  # busy ticks only
+        self._scale: dict[int, float] = {}  # id(worker) -> share granted in its last tick
 
     # -- lifecycle --------------------------------------------------------------------------
     def start(self) -> None:
@@ -653,14 +704,29 @@ class Hub:
         if self.settings.autostart_scheduler and self._task is None:
             self._task = self._loop.create_task(self.run(), name="adaptlab-scheduler")
 
+    def warm_up(self, lessons: Iterable[Any]) -> None:
+        """Load the compiled kernels and kinematics on every worker in the background, so
+        the first student does not wait for numba; failures only get logged."""
+        lessons = list(lessons)
+
+        def job() -> None:
+            for lesson in lessons:
+                try:
+                    for sim in self._build(lesson.experiment, None).values():
+                        sim.step(2)
+                        sim.body_poses()
+                except Exception:
+                    log.exception("warm-up of a lesson failed")
+
+        for worker in self.workers:
+            worker.submit(job)
+
     async def stop(self) -> None:
         """Stop the scheduler and the workers; sessions are dropped."""
         if self._task is not None:
             self._task.cancel()
-            try:
+            with contextlib.suppress(asyncio.CancelledError):
                 await self._task
-            except asyncio.CancelledError:
-                pass
             self._task = None
         for session in list(self.sessions.values()):
             self.close(session)
@@ -669,13 +735,15 @@ class Hub:
 
     async def open(self, lesson_id: str, lesson: Any) -> Session:
         """Create a session for ``lesson``: builds its runs on a worker, queues hello,
-        scene and a first frame. Raises ServerFull, or what building the runs raises."""
+        scene and a first frame. Raises ServerFullError, or what building the runs raises."""
         if len(self.sessions) >= self.settings.max_sessions:
-            raise ServerFull(f"the server has {len(self.sessions)} sessions, its limit")
+            raise ServerFullError(f"the server has {len(self.sessions)} sessions, its limit")
         if self._loop is None:
             self.start()
         worker = self.workers[next(self._next_worker)]
-        names = list(getattr(lesson, "runs", None) or getattr(lesson, "compare", None) or []) or None
+        names = (
+            list(getattr(lesson, "runs", None) or getattr(lesson, "compare", None) or []) or None
+        )
         session_id = uuid.uuid4().hex[:12]
 
         def create() -> tuple[Session, list[Message]]:
@@ -690,7 +758,6 @@ class Hub:
                 settings=self.settings,
                 worker=worker,
             )
-            session.last_wall = time.monotonic()
             return session, [session.hello(), session.scene(), session._frame(None, 0)]
 
         session, first = await asyncio.wrap_future(worker.submit(create))
@@ -713,9 +780,11 @@ class Hub:
         error = session.receive(raw, time.monotonic())
         if error is not None:
             session.outbox.put(error)
-        if session.needs_immediate_service:
-            # A paused session answers at once instead of waiting for the next tick.
-            self._submit(session.worker, [session], tick=False)
+        if session.pending:
+            # Answer at once instead of at the next tick: a playing session is stepped up
+            # to now (real time is kept) and its frame, the first to show the change,
+            # leaves right after the ack. This halves the click-to-visible latency.
+            self._submit(session.worker, [session], tick=session.state == "playing", single=True)
 
     def _deliver(self, results: list[tuple[Session, list[Message]]]) -> None:
         for session, messages in results:
@@ -724,15 +793,17 @@ class Hub:
             for message in messages:
                 session.outbox.put(message)
 
-    def _submit(self, worker: ThreadPoolExecutor, batch: list[Session], *, tick: bool) -> Future[None]:
+    def _submit(
+        self, worker: Executor, batch: list[Session], *, tick: bool, single: bool = False
+    ) -> Future[None]:
         loop = self._loop
         assert loop is not None, "Hub.start() was not called"
         budget = self.settings.tick_budget / self.settings.frame_hz
 
         def job() -> None:
             now = time.monotonic()
-            scale = 1.0
-            if tick:
+            scale = self._scale.get(id(worker), 1.0)
+            if tick and not single:
                 # Share the worker's time budget equally: every session slows by the same
                 # factor rather than the last ones in the batch starving.
                 demand = sum(
@@ -740,9 +811,9 @@ class Hub:
                     for s in batch
                     if s.state == "playing"
                 )
-                if demand > budget:
-                    scale = budget / demand
-                self.slowdown = min(self.slowdown, scale)
+                scale = budget / demand if demand > budget else 1.0
+                self._scale[id(worker)] = scale
+                self.recent_scale.append(scale)
             results = []
             for session in batch:
                 if session.closed:
@@ -772,7 +843,6 @@ class Hub:
         if self._loop is None:
             self.start()
         started = time.perf_counter()
-        self.slowdown = 1.0
         batches: dict[int, list[Session]] = {}
         for session in self.sessions.values():
             batches.setdefault(id(session.worker), []).append(session)
@@ -786,6 +856,8 @@ class Hub:
         await asyncio.sleep(0)
         self.ticks += 1
         self.last_tick_s = time.perf_counter() - started
+        if self.sessions:
+            self.recent_ticks_s.append(self.last_tick_s)
 
     async def run(self) -> None:
         """The scheduler: tick at ``frame_hz`` until cancelled; never bursts to catch up."""
@@ -805,16 +877,26 @@ class Hub:
     def status(self) -> dict[str, Any]:
         """Load figures for /api/status."""
         return {
+            "pid": os.getpid(),
             "sessions": len(self.sessions),
             "playing": sum(s.state == "playing" for s in self.sessions.values()),
             "ticks": self.ticks,
             "last_tick_ms": 1000.0 * self.last_tick_s,
-            "realtime_share": self.slowdown,
+            "busy_tick_ms_p50": 1000.0 * _quantile(self.recent_ticks_s, 0.5),
+            "busy_tick_ms_max": 1000.0 * max(self.recent_ticks_s, default=0.0),
+            "realtime_share_min": min(self.recent_scale, default=1.0),
             "frame_hz": self.settings.frame_hz,
         }
 
 
-async def pump(session: Session, send_text: Callable[[str], Any], encode: Callable[[Message], bytes]) -> None:
+def _quantile(values: Iterable[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))] if ordered else 0.0
+
+
+async def pump(
+    session: Session, send_text: Callable[[str], Any], encode: Callable[[Message], bytes]
+) -> None:
     """Send ``session``'s outbox over the websocket until cancelled.
 
     A message that fails the finite check is logged and skipped, never sent.

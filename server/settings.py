@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ipaddress
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -46,7 +47,8 @@ class Settings(BaseSettings):
     )
     static_dir: Path = Field(REPO_ROOT / "static", description="Lesson pages (HTML, CSS, JS).")
     node_modules_dir: Path = Field(
-        REPO_ROOT / "node_modules", description="npm install of package.json (uPlot, KaTeX, marked)."
+        REPO_ROOT / "node_modules",
+        description="npm install of package.json (uPlot, KaTeX, marked).",
     )
     meshcat_dist_dir: Path | None = Field(
         None, description="meshcat viewer bundle; default: the installed meshcat package."
@@ -79,11 +81,18 @@ class Settings(BaseSettings):
         "every session on that worker slows down by the same factor (frames stay on time).",
     )
     sim_threads: int = Field(
+        0,
+        ge=0,
+        le=64,
+        description="Threads stepping simulations (a session always stays on one thread); "
+        "0 steps on the event loop. Threads only help if the compiled core releases the GIL.",
+    )
+    workers: int = Field(
         1,
         ge=1,
         le=64,
-        description="Worker threads stepping simulations (a session always stays on one "
-        "thread). More than 1 only helps if the compiled core releases the GIL.",
+        description="Server processes sharing the port (sessions are independent, so a "
+        "class spreads over the cores); each has its own scheduler.",
     )
 
     max_run_duration_s: float = Field(120.0, description="Longest headless run [s].")
@@ -93,6 +102,18 @@ class Settings(BaseSettings):
         True,
         description="Tick in real time. False: nothing steps until a test calls "
         "app.state.hub.tick() (deterministic tests).",
+    )
+    ws_deflate: bool = Field(
+        False,
+        description="permessage-deflate on the websocket. Off: it cost ~25% of the server's "
+        "CPU per frame under load (bench/load.py), and a frame is only ~3.5 kB "
+        "(~100 kB/s per student). Turn on for a slow classroom network.",
+    )
+    ws_impl: Literal["auto", "websockets", "websockets-sansio", "wsproto"] = Field(
+        "auto", description="uvicorn's websocket implementation."
+    )
+    warm_up: bool = Field(
+        True, description="At start-up, run every lesson a few steps to load the compiled core."
     )
     gzip_min_bytes: int = Field(1000, ge=0, description="HTTP responses above this are gzipped.")
 
