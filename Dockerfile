@@ -1,0 +1,46 @@
+# The Adaptive Control Lab as one image: `docker run -p 8000:8000 adaptlab`, then open
+# http://localhost:8000. Everything (Python packages, browser libraries, the compiled
+# simulation core) is installed at build time: a classroom needs no internet at run time.
+#
+# tests/test_docker_steps.py replays the ENV and RUN lines of this file in a fresh
+# virtual environment (no Docker engine needed); keep each step a plain shell command.
+#
+# ADAPTLAB_WORKERS=2: two server processes share the port, one per core of the 2-core
+# classroom server that bench/load.py targets (100 students at 30 frames/s).
+FROM python:3.11-slim
+
+ENV PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    NUMBA_CACHE_DIR=/app/.numba-cache \
+    ADAPTLAB_LESSONS_DIR=/app/lessons \
+    ADAPTLAB_STATIC_DIR=/app/static \
+    ADAPTLAB_NODE_MODULES_DIR=/app/node_modules \
+    ADAPTLAB_WORKERS=2
+
+# Node.js and npm only to install the browser libraries (uPlot, KaTeX, marked).
+RUN apt-get update && apt-get install -y --no-install-recommends nodejs npm && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /app
+
+# Browser libraries first: they change least often, so this layer is cached longest.
+COPY package.json package-lock.json /app/
+RUN npm ci --omit=dev --no-audit --no-fund --loglevel=error
+
+COPY pyproject.toml README.md /app/
+COPY sim /app/sim
+COPY server /app/server
+COPY lessons /app/lessons
+COPY static /app/static
+RUN pip install /app
+
+# Compile (numba) and cache the simulation core: run every bundled lesson for a moment
+# headless, so the first student does not wait for the compiler.
+RUN mkdir -p /app/.numba-cache && for lesson in /app/lessons/*.yaml; do adaptlab run "$lesson" --duration 0.05 > /dev/null || exit 1; done
+
+# Run as an unprivileged user; the compile cache stays readable.
+RUN useradd --create-home --uid 1000 lab && chown -R lab /app/.numba-cache
+USER lab
+
+EXPOSE 8000
+CMD ["adaptlab", "serve", "--host", "0.0.0.0", "--port", "8000"]
