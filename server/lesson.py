@@ -325,7 +325,9 @@ def json_schema() -> dict:
 
 
 def write_schema(path: Path = SCHEMA_PATH) -> None:
-    path.write_text(json.dumps(json_schema(), indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    # allow_nan=False: the file must be strict JSON (a browser's JSON.parse refuses Infinity).
+    text = json.dumps(json_schema(), indent=2, sort_keys=True, allow_nan=False)
+    path.write_text(text + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -67,7 +67,7 @@ class ForceSpec(Strict):
     enabled: bool = Field(True, description="the force acts (YAML: enabled, since on is a boolean)")
     magnitude: Vec3 = Field([0.0, 0.0, 1.0], description="force [N]")
     t_on: NonNeg = Field(2.0, description="start [s]")
-    t_off: float = Field(math.inf, gt=0, description="end [s] (inf = a persistent step)")
+    t_off: float | None = Field(None, gt=0, description="end [s]; omitted: a persistent step")
 
 
 class MobileManipulatorExperiment(Strict):
@@ -114,7 +114,12 @@ def build(x: MobileManipulatorExperiment, name: str) -> MobileManipulatorSimulat
             rise=r.rise,
             initial_error=np.array(r.initial_error, dtype=float),
         ),
-        force=EndEffectorForce(np.array(f.magnitude, dtype=float), f.t_on, f.t_off, f.enabled),
+        force=EndEffectorForce(
+            np.array(f.magnitude, dtype=float),
+            f.t_on,
+            math.inf if f.t_off is None else f.t_off,
+            f.enabled,
+        ),
         dt=x.dt,
         substeps=x.substeps,
         seed=x.seed,

@@ -130,7 +130,7 @@ class TorquePulseSpec(Strict):
     kind: Literal["torque_pulse"]
     magnitude: Vec2
     t_on: NonNeg = 0.0
-    t_off: float = Field(math.inf, gt=0)
+    t_off: float | None = Field(None, gt=0, description="end [s]; omitted: a persistent step")
 
 
 class ArmExperiment(Strict):
@@ -190,7 +190,11 @@ def build(x: ArmExperiment, name: str) -> ArmFrictionSimulation:
     else:
         ref = Waypoints(np.array(r.times), np.array(r.points))
     d = x.disturbance
-    dist = NoDisturbance(2) if d is None else TorquePulse(np.array(d.magnitude), d.t_on, d.t_off)
+    dist = (
+        NoDisturbance(2)
+        if d is None
+        else TorquePulse(np.array(d.magnitude), d.t_on, math.inf if d.t_off is None else d.t_off)
+    )
     p = x.plant
     return ArmFrictionSimulation(
         name=name,
