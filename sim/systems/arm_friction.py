@@ -601,10 +601,15 @@ class ArmFrictionSimulation(Simulation):
 
             self._model = build_model(self.plant)
             self._data = self._model.createData()
+            self._offsets = _arm_offsets(self.plant)
         pin.forwardKinematics(self._model, self._data, self.q)
         o1 = self._data.oMi[1].homogeneous
         o2 = self._data.oMi[2].homogeneous
-        return _arm_poses(o1, o2, self.plant)
+        poses = np.empty((len(self.bodies), 4, 4))
+        poses[0] = _PEDESTAL
+        # Bodies 1..6 alternate between the frames of joint 1 and joint 2.
+        poses[1:] = _WORLD @ (np.stack((o1, o2, o1, o2, o1, o2)) @ self._offsets)
+        return poses
 
 
 def _name_of(table: dict[str, int], value: float) -> str:
@@ -637,17 +642,20 @@ def _translate(x: float, y: float = 0.0, z: float = 0.0) -> np.ndarray:
 
 # meshcat cylinders lie along their local y axis; joint axes are the model's z axis.
 _CYL_ALONG_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+_WORLD = _translate(0.0, 0.0, _BASE_HEIGHT) @ _VIEW
+_PEDESTAL = _translate(0.0, 0.25, _BASE_HEIGHT / 2)
 
 
-def _arm_poses(o1: np.ndarray, o2: np.ndarray, p: TwoLinkArmParams) -> np.ndarray:
-    lift = _translate(0.0, 0.0, _BASE_HEIGHT)
-    world = lift @ _VIEW
-    poses = np.empty((7, 4, 4))
-    poses[0] = _translate(0.0, 0.25, _BASE_HEIGHT / 2)
-    poses[1] = world @ o1 @ _translate(p.a1 / 2)
-    poses[2] = world @ o2 @ _translate(p.a2 / 2)
-    poses[3] = world @ o1 @ _CYL_ALONG_Z
-    poses[4] = world @ o2 @ _CYL_ALONG_Z
-    poses[5] = world @ o1 @ _translate(p.a1)
-    poses[6] = world @ o2 @ _translate(p.a2)
-    return poses
+def _arm_offsets(p: TwoLinkArmParams) -> np.ndarray:
+    """(6, 4, 4) placements of link1, link2, joint1, joint2, mass1, mass2 in the frame of
+    their joint (the order body_poses stacks the joint frames in)."""
+    return np.stack(
+        (
+            _translate(p.a1 / 2),
+            _translate(p.a2 / 2),
+            _CYL_ALONG_Z,
+            _CYL_ALONG_Z,
+            _translate(p.a1),
+            _translate(p.a2),
+        )
+    )
