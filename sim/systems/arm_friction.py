@@ -29,7 +29,15 @@ from sim.controllers.nn_friction import nn_control, nn_input
 from sim.friction import MODEL_IDS, PARAMETER_NAMES, friction_magnitude, set_valued_velocity_update
 from sim.plants.two_link_arm import TwoLinkArmParams, coriolis_matrix, gravity, mass_matrix
 from sim.references import Disturbance, NoDisturbance, Reference, Step
-from sim.simulate import Body, Divergence, Parameter, ParameterError, Simulation
+from sim.simulate import (
+    Body,
+    Divergence,
+    Parameter,
+    ParameterError,
+    Simulation,
+    array_float,
+    array_vector,
+)
 
 PAPER_FRICTION = np.array(
     [[35.0, 1.1, 0.9, 50.0, 65.0], [38.0, 1.0, 0.95, 55.0, 60.0]]
@@ -399,33 +407,10 @@ class ArmFrictionSimulation(Simulation):
         add = self._add_parameter
 
         def slot(idx: int, path: str, lo: float, hi: float, unit: str = "", doc: str = ""):
-            add(
-                Parameter(
-                    path,
-                    "float",
-                    lambda: float(p[idx]),
-                    lambda v: p.__setitem__(idx, v),
-                    lo,
-                    hi,
-                    unit,
-                    doc,
-                )
-            )
+            add(array_float(p, idx, path, lo, hi, unit, doc))
 
         def vec(idx: int, path: str, lo: float, hi: float, unit: str, doc: str):
-            add(
-                Parameter(
-                    path,
-                    "vector",
-                    lambda: p[idx : idx + 2].copy(),
-                    lambda v: p.__setitem__(slice(idx, idx + 2), v),
-                    lo,
-                    hi,
-                    unit,
-                    doc,
-                    width=2,
-                )
-            )
+            add(array_vector(p, idx, 2, path, lo, hi, unit, doc))
 
         vec(_P_KV, "controller.Kv", 0.0, 1e4, "N m s/rad", "PD gain Kv (2.10)")
         vec(_P_LAM, "controller.Lambda", 0.0, 1e3, "1/s", "filtered-error gain Lambda (2.6)")
@@ -435,31 +420,11 @@ class ArmFrictionSimulation(Simulation):
         slot(_P_K, "controller.k", 0.0, 10.0, "", "e-modification gain k")
         slot(_P_KZ, "controller.Kz", 0.0, 100.0, "", "robust gain Kz (6.25)")
         slot(_P_ZB, "controller.Zb", 0.0, 1e4, "", "weight bound Zb (6.25)")
+        add(array_flag(p, _P_ROB, "controller.robust", "robust term (6.25) on"))
+        add(array_flag(p, _P_TWO, "controller.two_sided", "two-sided jump nodes"))
         add(
-            Parameter(
-                "controller.robust",
-                "bool",
-                lambda: bool(p[_P_ROB] > 0.5),
-                lambda v: p.__setitem__(_P_ROB, float(v)),
-                doc="robust term (6.25) on",
-            )
-        )
-        add(
-            Parameter(
-                "controller.two_sided",
-                "bool",
-                lambda: bool(p[_P_TWO] > 0.5),
-                lambda v: p.__setitem__(_P_TWO, float(v)),
-                doc="two-sided jump nodes",
-            )
-        )
-        add(
-            Parameter(
-                "controller.left_continuous",
-                "bool",
-                lambda: bool(p[_P_LEFT] > 0.5),
-                lambda v: p.__setitem__(_P_LEFT, float(v)),
-                doc="left-continuous jump basis (Corollary 2)",
+            array_flag(
+                p, _P_LEFT, "controller.left_continuous", "left-continuous jump basis (Corollary 2)"
             )
         )
         add(
@@ -496,15 +461,7 @@ class ArmFrictionSimulation(Simulation):
                 "sigmoid hidden units L (re-initialises V1, W1)",
             )
         )
-        add(
-            Parameter(
-                "controller.nn",
-                "bool",
-                lambda: bool(p[_P_KIND] > 0.5),
-                lambda v: p.__setitem__(_P_KIND, float(v)),
-                doc="network on (off = PD only)",
-            )
-        )
+        add(array_flag(p, _P_KIND, "controller.nn", "network on (off = PD only)"))
         add(
             Parameter(
                 "friction.model",

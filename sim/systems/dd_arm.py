@@ -46,7 +46,15 @@ from sim.plants.dd_arm import (
     tip_position,
 )
 from sim.plants.dd_arm import PEDESTAL as _PEDESTAL
-from sim.simulate import Body, Divergence, Parameter, ParameterError, Simulation
+from sim.simulate import (
+    Body,
+    Divergence,
+    Parameter,
+    ParameterError,
+    Simulation,
+    array_flag,
+    array_vector,
+)
 
 KINDS = {"ct": 0, "fls": 1, "smnn": 2}
 LOAD_MODES = ("schedule", "on", "off")
@@ -718,30 +726,10 @@ class DDArmSimulation(Simulation):
         joints = "per joint (3 values, or one for all)"
 
         def vec(idx, path, lo, hi, unit, doc):
-            add(
-                Parameter(
-                    path,
-                    "vector",
-                    lambda: p[idx : idx + 3].copy(),
-                    lambda v: p.__setitem__(slice(idx, idx + 3), v),
-                    lo,
-                    hi,
-                    unit,
-                    f"{doc}, {joints}",
-                    width=3,
-                )
-            )
+            add(array_vector(p, idx, 3, path, lo, hi, unit, f"{doc}, {joints}"))
 
         def flag(idx, path, doc):
-            add(
-                Parameter(
-                    path,
-                    "bool",
-                    lambda: bool(p[idx] > 0.5),
-                    lambda v: p.__setitem__(idx, float(v)),
-                    doc=doc,
-                )
-            )
+            add(array_flag(p, idx, path, doc))
 
         vec(_KP, "controller.Kp", 0.0, 1e5, "1/s^2", "position gain Kp")
         vec(_KV, "controller.Kv", 1e-3, 1e3, "1/s", "velocity gain Kv")

@@ -48,7 +48,16 @@ from sim.controllers.flexible_link_control import (
 )
 from sim.plants.flexible_link import FlexibleLinkParams, mode_shapes, rk4_step, system_matrices
 from sim.references import Reference, Sinusoid
-from sim.simulate import Body, Divergence, Parameter, ParameterError, Simulation
+from sim.simulate import (
+    Body,
+    Divergence,
+    Parameter,
+    ParameterError,
+    Simulation,
+    array_flag,
+    array_float,
+    array_vector,
+)
 
 KINDS = {"pd": 0, "pid": 1, "nn": 2}
 
@@ -403,44 +412,13 @@ class FlexibleLinkSimulation(Simulation):
         kind = int(p[_KIND])
 
         def slot(arr, idx, path, lo, hi, unit="", doc=""):
-            add(
-                Parameter(
-                    path,
-                    "float",
-                    lambda: float(arr[idx]),
-                    lambda v: arr.__setitem__(idx, v),
-                    lo,
-                    hi,
-                    unit,
-                    doc,
-                )
-            )
+            add(array_float(arr, idx, path, lo, hi, unit, doc))
 
         def flag(arr, idx, path, doc):
-            add(
-                Parameter(
-                    path,
-                    "bool",
-                    lambda: bool(arr[idx] > 0.5),
-                    lambda v: arr.__setitem__(idx, float(v)),
-                    doc=doc,
-                )
-            )
+            add(array_flag(arr, idx, path, doc))
 
         def pair(idx, path, lo, hi, unit, doc):
-            add(
-                Parameter(
-                    path,
-                    "vector",
-                    lambda: p[idx : idx + 2].copy(),
-                    lambda v: p.__setitem__(slice(idx, idx + 2), v),
-                    lo,
-                    hi,
-                    unit,
-                    doc,
-                    width=2,
-                )
-            )
+            add(array_vector(p, idx, 2, path, lo, hi, unit, doc))
 
         slot(p, _KV, "controller.Kv", 0.0, 1e3, "cmd s/rad", "PD gain Kv (33)")
         slot(p, _LAM, "controller.Lambda", 0.0, 1e3, "1/s", "filtered-error gain Lambda (20)")

@@ -67,7 +67,15 @@ from sim.plants.mobile_manipulator import (
     s_bar,
     spatial_inertias,
 )
-from sim.simulate import Body, Divergence, Parameter, ParameterError, Simulation
+from sim.simulate import (
+    Body,
+    Divergence,
+    Parameter,
+    ParameterError,
+    Simulation,
+    array_flag,
+    array_float,
+)
 
 
 @dataclass
@@ -597,20 +605,10 @@ class MobileManipulatorSimulation(Simulation):
         add = self._add_parameter
 
         def slot(idx, path, lo, hi, unit, doc):
-            add(
-                Parameter(
-                    path, "float", lambda: float(p[idx]), lambda v: p.__setitem__(idx, v),
-                    lo, hi, unit, doc,
-                )
-            )  # fmt: skip
+            add(array_float(p, idx, path, lo, hi, unit, doc))
 
         def flag(idx, path, doc):
-            add(
-                Parameter(
-                    path, "bool", lambda: bool(p[idx] > 0.5),
-                    lambda v: p.__setitem__(idx, float(v)), doc=doc,
-                )
-            )  # fmt: skip
+            add(array_flag(p, idx, path, doc))
 
         slot(_P_KP, "controller.KP", 0.0, 1e4, "N s/m", "proportional gain K_P on r (12)")
         slot(_P_KI, "controller.KI", 0.0, 1e4, "N/m", "integral gain K_I on int r (12)")

@@ -59,7 +59,16 @@ from sim.plants.unicycle import (
     slip_velocity,
 )
 from sim.references import Reference
-from sim.simulate import Body, Divergence, Parameter, ParameterError, Simulation
+from sim.simulate import (
+    Body,
+    Divergence,
+    Parameter,
+    ParameterError,
+    Simulation,
+    array_flag,
+    array_float,
+    array_vector,
+)
 
 KINDS = {"flc": 0, "martins": 1, "ansmc": 2}
 N_RBF = 5
@@ -551,44 +560,13 @@ class UnicycleSimulation(Simulation):
         kind = int(p[_P_KIND])
 
         def slot(idx, path, lo, hi, unit="", doc=""):
-            add(
-                Parameter(
-                    path,
-                    "float",
-                    lambda: float(p[idx]),
-                    lambda v: p.__setitem__(idx, v),
-                    lo,
-                    hi,
-                    unit,
-                    doc,
-                )
-            )
+            add(array_float(p, idx, path, lo, hi, unit, doc))
 
         def flag(idx, path, doc):
-            add(
-                Parameter(
-                    path,
-                    "bool",
-                    lambda: bool(p[idx] > 0.5),
-                    lambda v: p.__setitem__(idx, float(v)),
-                    doc=doc,
-                )
-            )
+            add(array_flag(p, idx, path, doc))
 
         def vec(idx, width, path, lo, hi, unit, doc):
-            add(
-                Parameter(
-                    path,
-                    "vector",
-                    lambda: p[idx : idx + width].copy(),
-                    lambda v: p.__setitem__(slice(idx, idx + width), v),
-                    lo,
-                    hi,
-                    unit,
-                    doc,
-                    width=width,
-                )
-            )
+            add(array_vector(p, idx, width, path, lo, hi, unit, doc))
 
         add(
             Parameter(
