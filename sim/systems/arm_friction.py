@@ -35,6 +35,7 @@ from sim.simulate import (
     Parameter,
     ParameterError,
     Simulation,
+    array_flag,
     array_float,
     array_vector,
 )
