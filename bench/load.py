@@ -14,7 +14,9 @@ the ``websockets`` library, as a browser would (permessage-deflate on), and prin
 * the server's own view (/api/status): tick time and the share of real time granted.
 
 Targets on the 2-core reference machine: 100 clients, every client >= 29 fps, p99 gap
-<= 80 ms, latency p95 <= 50 ms, server CPU <= 1.6 cores.
+<= 80 ms, latency p95 <= 50 ms, server CPU <= 1.6 cores, and every client's simulation
+at >= 0.95x real time (``sim_speed``: simulated seconds per wall second between the
+first and last measured frame; the server slows all sessions alike when overloaded).
 
 Loopback only, bounded: it stops by itself after ``--seconds`` (+ start-up).
 
@@ -107,6 +109,10 @@ class ClientStats:
     frame_bytes: int = 0
     latencies: list[float] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
+    # (wall time, simulated time) of the first and last measured frame: the scheduler
+    # slows every simulation alike when the server is overloaded, so fps alone can hide
+    # an overloaded class; simulated seconds per wall second cannot.
+    sim_clock: list[tuple[float, float]] = field(default_factory=list)
 
 
 async def student(
@@ -162,6 +168,13 @@ async def student(
                         if arrived >= measure_from:
                             stats.frame_times.append(arrived)
                             stats.frame_bytes += len(text)
+                            t_sim = _FRAME_T.search(text, 0, 200)
+                            if t_sim:
+                                point = (arrived, float(t_sim.group(1)))
+                                if stats.sim_clock:
+                                    stats.sim_clock[1:] = [point]
+                                else:
+                                    stats.sim_clock.append(point)
                         if in_flight["acked"] and in_flight["sent"] is not None:
                             stats.latencies.append(arrived - in_flight["sent"])
                             in_flight["sent"] = None
@@ -317,9 +330,15 @@ async def run_clients(
     return list(results), measure_from, stop
 
 
+_FRAME_T = re.compile(r'"t":(-?[0-9.eE+-]+)')
+
+
 def summarize(stats: list[ClientStats], seconds: float) -> dict[str, Any]:
-    fps, gaps, latencies, first = [], [], [], []
+    fps, gaps, latencies, first, sim_speed = [], [], [], [], []
     for s in stats:
+        if len(s.sim_clock) == 2 and s.sim_clock[1][0] > s.sim_clock[0][0]:
+            (w0, t0), (w1, t1) = s.sim_clock
+            sim_speed.append((t1 - t0) / (w1 - w0))
         times = s.frame_times
         fps.append((len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 else 0.0)
         gaps.extend(1000 * (b - a) for a, b in zip(times, times[1:], strict=False))
@@ -344,6 +363,8 @@ def summarize(stats: list[ClientStats], seconds: float) -> dict[str, Any]:
         "first_frame_ms_max": round(max(first), 1) if first else None,
         "frame_bytes_mean": round(sum(s.frame_bytes for s in stats) / max(1, frames)),
         "client_errors": errors,
+        "sim_speed_min": round(min(sim_speed), 3) if sim_speed else 0.0,
+        "sim_speed_median": round(statistics.median(sim_speed), 3) if sim_speed else 0.0,
     }
 
 
@@ -443,6 +464,8 @@ def main(argv: list[str] | None = None) -> int:
             "gap_p99<=80ms": report["gap_ms_p99"] <= 80,
             "latency_p95<=50ms": report["latency_ms_p95"] <= 50,
             "server_cpu<=1.6": report["server_cpu_cores"] <= 1.6,
+            # every student's simulation keeps real time (1.0 = simulated s per wall s)
+            "sim_speed_min>=0.95": report["sim_speed_min"] >= 0.95,
         }
         report["targets_met"] = targets
         print(json.dumps(report, indent=2))
