@@ -2,8 +2,9 @@
 
     python bench/speed_p004.py [--duration 10] [--numpy-duration 0.05]
 
-(a) the compiled simulator: the 10 s headless run (10 000 rows of 20 steps of 50 us) for
-    the literal ANNC, the normalised ANNC and the network off;
+(a) the compiled simulator: the 10 s headless run (10 000 rows of 2 steps of 0.5 ms, velocity
+    feedback implicit: the default) for the literal ANNC, the normalised ANNC and the network
+    off, and the explicit scheme at 20 steps of 50 us that the default replaces;
 (b) a plain per-step Python/numpy loop of the same closed loop (pinocchio crba,
     nonLinearEffects and frame Jacobian per step, numpy network), run for a short
     ``--numpy-duration`` and scaled to 10 s (it is linear in the number of steps).
@@ -108,19 +109,25 @@ def main() -> None:
     ap.add_argument("--numpy-duration", type=float, default=0.05)
     a = ap.parse_args()
     MobileManipulatorSimulation().step(1)  # load the compiled kernel from the cache
-    report = {"duration_s": a.duration, "step_s": 5e-5, "row_s": 1e-3, "compiled_wall_s": {}}
+    report = {"duration_s": a.duration, "row_s": 1e-3, "compiled_wall_s": {}}
     for name, kw in CASES.items():
         sim = MobileManipulatorSimulation(controller=ANNCConfig(**kw))
         t0 = time.perf_counter()
         res = run(sim, a.duration)
         report["compiled_wall_s"][name] = round(time.perf_counter() - t0, 3)
         assert res.diverged is None
-    sim = MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"]))
+    explicit = {"substeps": 20, "implicit_feedback": False}
+    sim = MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"]), **explicit)
+    t0 = time.perf_counter()
+    run(sim, a.duration)
+    report["compiled_wall_s"]["annc_normalised_explicit_50us"] = round(time.perf_counter() - t0, 3)
+    # The numpy twin is the explicit scheme at h = 50 us: compare it with that.
+    sim = MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"]), **explicit)
     t0 = time.perf_counter()
     e_np = numpy_loop(sim, a.numpy_duration)
     wall_np = time.perf_counter() - t0
-    e_nb = run(MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"])),
-               a.numpy_duration).signals["e"]  # fmt: skip
+    e_nb = run(MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"]),
+                                           **explicit), a.numpy_duration).signals["e"]  # fmt: skip
     scaled = wall_np * a.duration / a.numpy_duration
     report["numpy_loop"] = {
         "simulated_s": a.numpy_duration,

@@ -37,7 +37,7 @@ experiment:
     annc: {kind: annc, inputs: normalised, Gamma: 1.0}
     pid: {kind: annc, nn: false}
   dt: 0.001
-  substeps: 20
+  substeps: 2
   duration: 10
   seed: 0
 compare: [annc, pid]

@@ -40,7 +40,7 @@ experiment:
   controllers:
     annc: {kind: annc, inputs: normalised, Gamma: 1.0}
   dt: 0.001
-  substeps: 20
+  substeps: 2
   duration: 10
   seed: 0
 compare: [annc]

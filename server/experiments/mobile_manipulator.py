@@ -80,7 +80,10 @@ class MobileManipulatorExperiment(Strict):
     controllers: dict[Name, ANNCController] = Field(min_length=1, description="name -> ANNC")
     dt: float = Field(1e-3, gt=0, le=0.01, description="output row step [s]")
     substeps: int = Field(
-        20, ge=1, le=100, description="integration steps per row; dt/substeps = 5e-5 s [A]"
+        2, ge=1, le=100, description="integration steps per row (h = dt/substeps = 0.5 ms)"
+    )
+    implicit_feedback: bool = Field(
+        True, description="velocity feedback of (12) implicit in the step; off needs h <= 5e-5 s"
     )
     duration: float = Field(10.0, gt=0, le=600, description="batch run length [s] [P: 10 s]")
     seed: int = Field(0, ge=0, le=2**31 - 1)
@@ -122,5 +125,6 @@ def build(x: MobileManipulatorExperiment, name: str) -> MobileManipulatorSimulat
         ),
         dt=x.dt,
         substeps=x.substeps,
+        implicit_feedback=x.implicit_feedback,
         seed=x.seed,
     )

@@ -6,24 +6,30 @@ S_bar of (1) and an external force F_ext on the end effector; controller: (7), (
 (15) from sim/controllers/annc.py.
 
 Time: the simulation reports rows every ``dt`` (1 ms by default) and integrates each row
-in ``substeps`` steps of h = dt / substeps (20 by default, h = 50 us). SPEC 0 and 5(b)
-find h <= 2e-4 s necessary; on this robot the helix drives the arm close to its
-stretched pose (q3 ~ 0) where the smallest task-space inertia (the roll of the
-stretched arm about itself, a null-space direction) falls to 0.012 (from 0.072 at t = 0),
-and the explicit feedback K_P + K/phi_b = 300 is stable only for h < 2 lambda_min / 300:
-h = 2e-4 s and 1e-4 s chatter at the Nyquist rate there (|tau3| reaches 123 and 80 N m);
-5e-5 s is clean (|tau| <= 8 N m). The plant, the PID and the robust terms run at h; the
-network (9)-(10) and its adaptation (15) are sampled at the row rate dt with a held output
-[A] (the network is a slow feed-forward, and running it 20x per ms would cost most of the
-time). Row k holds the signals at t_k = k dt; tau is the torque applied over [t_k, t_k + h).
+in ``substeps`` steps of h = dt / substeps (2 by default, h = 0.5 ms). SPEC 0 and 5(b)
+find h <= 2e-4 s necessary for an explicit step; on this robot the helix drives the arm
+close to its stretched pose (q3 ~ 0) where the smallest task-space inertia (the roll of
+the stretched arm about itself, a null-space direction) falls to 0.012 (from 0.072 at
+t = 0), and the explicit feedback K_P + K/phi_b = 300 is stable only for
+h < 2 lambda_min / 300 ~ 8e-5 s: h = 2e-4 s and 1e-4 s chatter at the Nyquist rate there.
+So the step is *linearly implicit in the velocity feedback* of (12) [A]: with
+d tau / d qdot = -J_E^T K_eff J_E (K_eff = K_P + K sat'/phi_b per task coordinate) the
+reduced inertia solved for qddot is Mr + h J_E^T K_eff J_E (backward Euler for that stiff
+term, everything else explicit). The control law is unchanged; only its discretisation
+no longer limits h. At h = 0.5 ms the end-effector error stays within 0.1 mm of the
+explicit h = 50 us run over the 10 s helix (tests/sim/test_paper004.py); with
+``implicit_feedback=False`` the explicit scheme needs substeps = 20.  The plant, the PID
+and the robust terms run at h; the network (9)-(10) and its adaptation (15) are sampled
+at the row rate dt with a held output [A] (the network is a slow feed-forward).
+Row k holds the signals at t_k = k dt; tau is the torque applied over [t_k, t_k + h).
 
 One step of length h (semi-implicit Euler, SPEC 0):
   1. kinematics at zeta: x, J = (dx/dzeta) S_bar (3, 5); the null-space basis J_aleph
      (5, 2) aligned with the previous one (below);
   2. x_E = [x; x_aleph], xdot_E = [J qdot; J_aleph^T qdot], e, r (7); network (9)-(10);
      tau (12);
-  3. qddot from S_bar^T H S_bar qddot = tau + J^T F_ext - S_bar^T (H S_bar_dot qdot + V
-     zeta_dot + G);
+  3. qddot from (S_bar^T H S_bar + h J_E^T K_eff J_E) qddot = tau + J^T F_ext
+     - S_bar^T (H S_bar_dot qdot + V zeta_dot + G)  (the h term: see above);
   4. weights and int r by forward Euler; qdot <- qdot + h qddot; zeta <- zeta + h S_bar
      qdot; x_aleph <- x_aleph + h J_aleph^T qdot (x_aleph integrated as a state, SPEC 5(a)).
 
@@ -144,8 +150,8 @@ class ANNCConfig:
 
 
 # Kernel parameter vector layout.
-_P_KP, _P_KI, _P_K, _P_LAM, _P_GAMMA, _P_PHI, _P_NN, _P_NORM, _P_KNOWS, _P_NULL = range(10)
-_N_P = 10
+_P_KP, _P_KI, _P_K, _P_LAM, _P_GAMMA, _P_PHI, _P_NN, _P_NORM, _P_KNOWS, _P_NULL, _P_IMPL = range(11)
+_N_P = 11
 
 # Divergence reasons.
 OK, NONFINITE, TOO_FAST, LOST, WEIGHTS, SINGULAR = 0, 1, 2, 3, 4, 5
@@ -328,6 +334,8 @@ def _advance_kernel(
     normalised = p[_P_NORM] > 0.5
     knows_force = p[_P_KNOWS] > 0.5
     control_null = p[_P_NULL] > 0.5
+    implicit = p[_P_IMPL] > 0.5
+    JE = np.empty((N_TASK, 5))
     for i in range(n):
         for s in range(sub):
             m = i * sub + s
@@ -383,6 +391,28 @@ def _advance_kernel(
                         acc -= J[a, c] * F[a]
                 tau[c] = acc
             reduced_dynamics(model, I6, zeta, qdot, S, Mr, b, Rl, pl)
+            if implicit:
+                # Linearly implicit in the velocity feedback of (12): tau depends on qdot
+                # through r = J_E qdot - xdot_r, d tau / d qdot = -J_E^T K_eff J_E with
+                # K_eff = K_P + K sat'(r / phi_b) / phi_b. Solving (Mr + h J_E^T K_eff J_E)
+                # qddot = rhs is the backward-Euler step of that stiff feedback; the rest
+                # stays explicit. Removes the h < 2 lambda_min(H_bar) / (K_P + K/phi_b)
+                # stability limit (module docstring) without changing the control law.
+                for c in range(5):
+                    for a in range(3):
+                        JE[a, c] = J[a, c]
+                    JE[3, c] = N[c, 0]
+                    JE[4, c] = N[c, 1]
+                for k in range(N_TASK):
+                    if k >= 3 and not control_null:
+                        continue
+                    k_eff = kp
+                    if phi_b > 0.0 and abs(r[k]) < phi_b:
+                        k_eff += k_rob / phi_b
+                    for c in range(5):
+                        a_c = h * k_eff * JE[k, c]
+                        for d in range(5):
+                            Mr[c, d] += a_c * JE[k, d]
             for c in range(5):
                 acc = tau[c] - b[c]
                 for a in range(3):
@@ -475,9 +505,10 @@ class MobileManipulatorSimulation(Simulation):
         reference: HelixReference | None = None,
         force: EndEffectorForce | None = None,
         dt: float = 1e-3,
-        substeps: int = 20,
+        substeps: int = 2,
         seed: int = 0,
         zeta0: np.ndarray | None = None,
+        implicit_feedback: bool = True,
     ) -> None:
         super().__init__(name, dt, seed)
         if int(substeps) < 1:
@@ -497,6 +528,7 @@ class MobileManipulatorSimulation(Simulation):
         self.reference.p0 = self.p0.copy()
         self.force = force or EndEffectorForce()
         self._p = np.zeros(_N_P)
+        self._p[_P_IMPL] = float(implicit_feedback)
         self._p[_P_KP], self._p[_P_KI], self._p[_P_K] = c.KP, c.KI, c.K
         self._p[_P_LAM], self._p[_P_GAMMA], self._p[_P_PHI] = c.Lambda, c.Gamma, c.phi_b
         self._p[_P_NN] = float(c.nn)

@@ -138,6 +138,21 @@ def test_null_basis_update_equals_svd_procrustes():
         np.testing.assert_allclose(J @ N, 0.0, atol=1e-12, err_msg="J_aleph not in null(J)")
 
 
+def test_implicit_feedback_step_matches_the_explicit_50_us_run():
+    """The default step (h = 0.5 ms, velocity feedback implicit) against the explicit
+    scheme at h = 50 us that SPEC 5 calls for: the end-effector error agrees to 0.2 mm
+    over the 10 s helix, while the explicit scheme at the same 0.5 ms chatters."""
+    ref = run(MobileManipulatorSimulation(substeps=20, implicit_feedback=False), 10.0)
+    fast = run(MobileManipulatorSimulation(), 10.0)
+    gap = np.abs(fast.signals["e_norm"] - ref.signals["e_norm"]).max()
+    assert gap < 2e-4, f"implicit h = 0.5 ms departs from explicit 50 us by {gap * 1e3:.3f} mm"
+    explicit = run(MobileManipulatorSimulation(substeps=2, implicit_feedback=False), 10.0)
+    tau_ref = np.abs(ref.signals["tau"]).max()
+    assert explicit.diverged is not None or np.abs(explicit.signals["tau"]).max() > 3 * tau_ref, (
+        "the explicit step at 0.5 ms should chatter (this is what implicit feedback removes)"
+    )
+
+
 def test_passive_robot_conserves_energy():
     """tau = 0, no force, h = 1e-4 s: semi-implicit Euler keeps the energy within 0.5 %
     of the energy exchanged over 1 s (the arm falls under gravity)."""
@@ -303,8 +318,13 @@ def test_parameter_changes_between_steps_take_effect():
 
 
 def test_divergence_is_detected_and_explained():
-    res = run(_sim(True, KP=5000.0), 3.0)
-    assert res.diverged is not None, "K_P = 5000 is beyond the stability limit of h = 50 us"
+    # The explicit scheme (implicit_feedback off) at h = 50 us: K_P = 5000 is far beyond
+    # its stability limit h < 2 lambda_min / (K_P + K/phi_b).
+    sim = MobileManipulatorSimulation(
+        controller=ANNCConfig(KP=5000.0), substeps=20, implicit_feedback=False
+    )
+    res = run(sim, 3.0)
+    assert res.diverged is not None, "K_P = 5000 is beyond the explicit stability limit"
     assert "K_P" in res.diverged.advice
     for arr in res.signals.values():
         assert np.all(np.isfinite(arr))
