@@ -81,6 +81,27 @@ def jump_slot(joint: int, side: int, k: int) -> int:
 
 
 @njit(cache=True)
+def _powers_into(kind: int, z: float, left_continuous: bool, n_nodes: int, phi_bar, first):
+    """phi_0 .. phi_{n_nodes-1} of one input into phi_bar[first:], each power from the
+    previous one (a multiplication instead of a pow per node)."""
+    if z < 0.0 or (left_continuous and z == 0.0):
+        return  # already 0
+    if kind == POLYNOMIAL:
+        base = z
+    elif kind == SIGMOID_JUMP:
+        base = 1.0 - np.exp(-z)
+    elif kind == SIGMOID_RATIO:
+        ez = np.exp(-z)
+        base = (1.0 - ez) / (1.0 + ez)
+    else:
+        base = np.tanh(z)
+    value = 1.0
+    for k in range(n_nodes):
+        phi_bar[first + k] = value
+        value *= base / (k + 1.0) if kind == POLYNOMIAL else base
+
+
+@njit(cache=True)
 def jump_layer(
     qdot: np.ndarray,
     n_nodes: int,
@@ -93,13 +114,13 @@ def jump_layer(
     (all zeros when n_nodes = 0).
 
     qdot : (n_joints,) [rad/s]; n_nodes in 0..MAX_JUMP_NODES (k = 0..n_nodes-1).
+    Equal to jump_activation slot by slot (tests/sim/test_approximators.py).
     """
     phi_bar[:] = 0.0
     if n_nodes == 0:
         return  # a standard network: no W2 at all, not even its bias row
     phi_bar[0] = 1.0
     for j in range(qdot.shape[0]):
-        for k in range(n_nodes):
-            phi_bar[jump_slot(j, 0, k)] = jump_activation(kind, k, qdot[j], left_continuous)
-            if two_sided:
-                phi_bar[jump_slot(j, 1, k)] = jump_activation(kind, k, -qdot[j], left_continuous)
+        _powers_into(kind, qdot[j], left_continuous, n_nodes, phi_bar, jump_slot(j, 0, 0))
+        if two_sided:
+            _powers_into(kind, -qdot[j], left_continuous, n_nodes, phi_bar, jump_slot(j, 1, 0))

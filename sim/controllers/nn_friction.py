@@ -16,8 +16,10 @@ The standard NN (Lewis, Yesildirek & Liu 1996) is the same law without W2 (zero 
 nodes).  NN input (2.9): x = [q, qdot, q_d, qdot_d, qddot_d] (10,) plus the bias 1.
 V1(0) ~ U(-1, 1) from the run's seed [A], W1(0) = W2(0) = 0 [P].
 
-``nn_control`` evaluates the control and the weight derivatives at one instant; the
-closed loop (sim/systems/arm_friction.py) integrates them with the plant.
+``nn_control`` evaluates the control at one instant and advances the weights by one
+forward-Euler step of the tuning laws (the closed loop, sim/systems/arm_friction.py,
+steps the plant with the same dt); doing both in one pass over the weights is what
+makes the loop fast.
 """
 
 from __future__ import annotations
@@ -61,22 +63,23 @@ def nn_control(
     robust: bool,
     Kz: float,
     Zb: float,
+    dt: float,
     f_hat: np.ndarray,
     f_jump: np.ndarray,
     v_robust: np.ndarray,
-    dW1: np.ndarray,
-    dV1: np.ndarray,
-    dW2: np.ndarray,
+    norms: np.ndarray,
     z: np.ndarray,
     s: np.ndarray,
     s_bar: np.ndarray,
+    g: np.ndarray,
     phi_bar: np.ndarray,
 ) -> None:
-    """NN part of (6.18) and the derivatives (6.27)-(6.29) at one instant.
+    """NN part of (6.18) at one instant, then one Euler step dt [s] of (6.27)-(6.29).
 
     Shapes: x_bar (n_in+1,), qdot (n,), r (n,), V1 (n_in+1, L), W1 (L+1, n),
-    W2 (rows, n); outputs f_hat, f_jump, v_robust (n,) [N m]; dW1, dV1, dW2 like the
-    weights [per s]; z, s (L,), s_bar (L+1,), phi_bar (rows,) are scratch.
+    W2 (rows, n), updated in place; outputs f_hat, f_jump, v_robust (n,) [N m] and
+    norms (3,) = Frobenius norms of W1, W2, V1 *before* the step (the weights that made
+    f_hat); z, s, g (L,), s_bar (L+1,), phi_bar (rows,) are scratch.
     f_hat is the whole network output, f_jump its jump-node part W2^T phi_bar.
     """
     n = r.shape[0]
@@ -109,29 +112,45 @@ def nn_control(
         for i in range(n):
             v_robust[i] = 0.0
 
-    # (6.27): sigma' V1^T x_bar = (0, sigma_l (1 - sigma_l) z_l); sigma'^T W1 r : (L,).
-    for i in range(n):
-        dW1[0, i] = S * r[i] - k * S * r_norm * W1[0, i]
-    for l in range(L):
-        ds = s[l] * (1.0 - s[l])
-        a = s[l] - ds * z[l]
-        for i in range(n):
-            dW1[1 + l, i] = S * a * r[i] - k * S * r_norm * W1[1 + l, i]
-    # (6.28)
-    n1 = V1.shape[0]
+    # sigma'^T W1 r (L,) for (6.28), with the W1 of this instant (before its own step).
     for l in range(L):
         w_r = 0.0
         for i in range(n):
             w_r += W1[1 + l, i] * r[i]
-        z[l] = s[l] * (1.0 - s[l]) * w_r  # z is free now: reuse it for sigma'^T W1 r
+        g[l] = s[l] * (1.0 - s[l]) * w_r
+    # (6.27), with sigma' V1^T x_bar = (0, sigma_l (1 - sigma_l) z_l). Each weight is read
+    # once: its square goes into the norm, its new value is written back.
+    decay = k * S * r_norm
+    acc = 0.0
+    for i in range(n):
+        w = W1[0, i]
+        acc += w * w
+        W1[0, i] = w + dt * (S * r[i] - decay * w)
+    for l in range(L):
+        a = S * (s[l] - s[l] * (1.0 - s[l]) * z[l])
+        for i in range(n):
+            w = W1[1 + l, i]
+            acc += w * w
+            W1[1 + l, i] = w + dt * (a * r[i] - decay * w)
+    norms[0] = np.sqrt(acc)
+    # (6.28)
     decay = k * T * r_norm
-    for j in range(n1):
+    acc = 0.0
+    for j in range(V1.shape[0]):
         tx = T * x_bar[j]
         for l in range(L):
-            dV1[j, l] = tx * z[l] - decay * V1[j, l]
+            w = V1[j, l]
+            acc += w * w
+            V1[j, l] = w + dt * (tx * g[l] - decay * w)
+    norms[2] = np.sqrt(acc)
     # (6.29). Slots beyond n_jump hold phi = 0 and W2 = 0 (zeroed when the node count
-    # drops), so their derivative is 0 without a special case.
-    rows = W2.shape[0]
-    for l in range(rows):
+    # drops), so they stay 0 without a special case.
+    decay = k * E * r_norm
+    acc = 0.0
+    for l in range(W2.shape[0]):
+        ep = E * phi_bar[l]
         for i in range(n):
-            dW2[l, i] = E * phi_bar[l] * r[i] - k * E * r_norm * W2[l, i]
+            w = W2[l, i]
+            acc += w * w
+            W2[l, i] = w + dt * (ep * r[i] - decay * w)
+    norms[1] = np.sqrt(acc)

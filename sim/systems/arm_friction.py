@@ -6,9 +6,10 @@ augmented NN (6.18), (6.25), (6.27)-(6.29) from sim/controllers/nn_friction.py.
 
 One step of length dt at t_k (semi-implicit, Moreau-type; see sim/friction.py):
   1. e, r from the measured q, qdot and the reference at t_k;
-  2. tau from the controller; weight derivatives at t_k;
+  2. tau from the controller, and its weights advanced by forward Euler from their
+     derivatives at t_k (one pass, in nn_control);
   3. v_free = qdot + dt M^-1 (tau - tau_d - Vm qdot - G); friction set-valued;
-  4. q <- q + dt qdot_new;  weights <- weights + dt * derivatives (forward Euler).
+  4. q <- q + dt qdot_new.
 Row k of the output holds the signals at t_k; tau and the friction torque are the ones
 acting over [t_k, t_k + dt).
 
@@ -159,9 +160,9 @@ def _advance_kernel(
     s = np.empty(L)
     s_bar = np.empty(L + 1)
     phi_bar = np.zeros(rows2)
-    dW1 = np.zeros(W1.shape)
-    dV1 = np.zeros(V1.shape)
-    dW2 = np.zeros(W2.shape)
+    g = np.empty(L)
+    norms = np.empty(3)
+    norms[0], norms[1], norms[2] = _frobenius(W1), _frobenius(W2), _frobenius(V1)
     v_free = np.empty(nq)
     v_new = np.empty(nq)
     bound = np.empty(nq)
@@ -197,15 +198,15 @@ def _advance_kernel(
                 p[_P_ROB] > 0.5,
                 p[_P_KZ],
                 p[_P_ZB],
+                dt,
                 f_hat,
                 f_jump,
                 v_rob,
-                dW1,
-                dV1,
-                dW2,
+                norms,
                 z,
                 s,
                 s_bar,
+                g,
                 phi_bar,
             )
         for j in range(nq):
@@ -250,9 +251,8 @@ def _advance_kernel(
                 a_j += M[j, m] * (qddd_blk[i, m] + lam[m] * edot[m])
                 b_j += Vm[j, m] * (qdd[m] + lam[m] * e[m])
             row[19 + j] = a_j + b_j + G[j] + impulse[j] / dt
-        nw1 = _frobenius(W1)
-        nw2 = _frobenius(W2)
-        nv1 = _frobenius(V1)
+        # Norms of the weights that acted at t_k (nn_control has already stepped them).
+        nw1, nw2, nv1 = norms[0], norms[1], norms[2]
         row[21] = nw1
         row[22] = nw2
         row[23] = nv1
@@ -271,17 +271,6 @@ def _advance_kernel(
         for j in range(nq):
             v[j] = v_new[j]
             q[j] += dt * v[j]
-        if use_nn:
-            for a in range(W1.shape[0]):
-                for b in range(nq):
-                    W1[a, b] += dt * dW1[a, b]
-            for a in range(V1.shape[0]):
-                for b in range(L):
-                    V1[a, b] += dt * dV1[a, b]
-            if n_jump > 0:
-                for a in range(rows2):
-                    for b in range(nq):
-                        W2[a, b] += dt * dW2[a, b]
     return n, OK
 
 

@@ -5,7 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from sim.approximators.jump_basis import BASIS_IDS, jump_activation
+from sim.approximators.jump_basis import (
+    BASIS_IDS,
+    MAX_JUMP_NODES,
+    jump_activation,
+    jump_layer,
+    jump_layer_size,
+    jump_slot,
+)
 from sim.approximators.jump_fit import paper_experiment
 from sim.approximators.two_layer_nn import param_jacobian, predict
 
@@ -30,6 +37,24 @@ def test_jump_basis_formulas():
         ((1 - math.exp(-z)) / (1 + math.exp(-z))) ** 2
     )
     assert jump_activation(BASIS_IDS["tanh"], 3, z, False) == pytest.approx(math.tanh(z) ** 3)
+
+
+@pytest.mark.parametrize("kind", list(BASIS_IDS))
+@pytest.mark.parametrize("two_sided,left", [(False, False), (True, False), (True, True)])
+def test_jump_layer_equals_the_basis_slot_by_slot(kind, two_sided, left):
+    kid = BASIS_IDS[kind]
+    for qdot in ([0.3, -1.2], [0.0, 2.5], [-0.0, 1e-9]):
+        phi = np.zeros(jump_layer_size(2))
+        jump_layer(np.array(qdot), 4, two_sided, kid, left, phi)
+        assert phi[0] == 1.0
+        for j in range(2):
+            for k in range(MAX_JUMP_NODES):
+                for side, sign in ((0, 1.0), (1, -1.0)):
+                    want = 0.0
+                    if k < 4 and (side == 0 or two_sided):
+                        want = jump_activation(kid, k, sign * qdot[j], left)
+                    got = phi[jump_slot(j, side, k)]
+                    assert got == pytest.approx(want, rel=1e-12, abs=1e-300), (kind, qdot, j, k)
 
 
 def test_param_jacobian_matches_finite_differences():
