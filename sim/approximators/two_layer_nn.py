@@ -28,24 +28,23 @@ def sigmoid(z: float) -> float:
 def hidden_layer(V: np.ndarray, x_bar: np.ndarray, z: np.ndarray, s: np.ndarray) -> None:
     """z = V^T x_bar (L,) and s = sigma(z) (L,)."""
     n1, L = V.shape
-    z[:] = 0.0
-    for j in range(n1):  # row-major V: the inner loop runs along contiguous memory
-        xj = x_bar[j]
-        for l in range(L):
-            z[l] += V[j, l] * xj
     for l in range(L):
-        s[l] = sigmoid(z[l])
+        acc = 0.0  # a local sum: the compiler cannot keep z[l] in a register (aliasing)
+        for j in range(n1):
+            acc += V[j, l] * x_bar[j]
+        z[l] = acc
+        s[l] = sigmoid(acc)
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
 def output_layer(W: np.ndarray, s_bar: np.ndarray, y: np.ndarray) -> None:
     """y = W^T s_bar with s_bar : (rows of W,) including its leading 1."""
     rows, m = W.shape
-    y[:] = 0.0
-    for l in range(rows):
-        sl = s_bar[l]
-        for i in range(m):
-            y[i] += W[l, i] * sl
+    for i in range(m):
+        acc = 0.0
+        for l in range(rows):
+            acc += W[l, i] * s_bar[l]
+        y[i] = acc
 
 
 def predict(x: np.ndarray, V: np.ndarray, W: np.ndarray) -> np.ndarray:
