@@ -404,6 +404,47 @@ def test_lesson_page_draws_streams_and_reacts_to_jump_nodes(
     watched.assert_clean()
 
 
+def test_bad_value_and_divergence_are_explained_on_the_page(
+    watched: Watched, base_url: str
+) -> None:
+    """An out-of-range number is refused next to its control and nothing else changes;
+    an unstable learning rate pauses the run with a banner saying what to lower; reset
+    recovers. The lesson's number input for E allows up to 1e6 (see the lesson file)."""
+    page = watched.page
+    _open_lesson(watched, base_url, "p000_jump_nodes")
+    page.locator("[data-testid=play]").click()
+    page.wait_for_function("() => window.adaptlab.lastFrame && window.adaptlab.lastFrame.t > 0.2")
+
+    box = page.locator("[data-control-input='learning_rate_e']")
+    control = page.locator("[data-control='learning_rate_e']")
+    box.fill("5000000")
+    box.press("Enter")
+    page.wait_for_function(
+        "() => document.querySelector(\"[data-control='learning_rate_e']\")"
+        ".classList.contains('has-error')"
+    )
+    assert "must be within" in control.inner_text(), control.inner_text()
+    frames = _adaptlab(page, "framesReceived")
+    page.wait_for_function(f"() => window.adaptlab.framesReceived > {frames + 5}")
+    assert page.locator("[data-testid=diverged-banner]").is_hidden()
+
+    box.fill("1000000")
+    box.press("Enter")
+    banner = page.locator("[data-testid=diverged-banner]")
+    banner.wait_for(state="visible")
+    text = banner.inner_text()
+    assert "lower" in text.lower(), f"the banner should say what to lower: {text!r}"
+    page.wait_for_function("() => window.adaptlab.lastFrame.state === 'paused'")
+
+    box.fill("35")
+    box.press("Enter")
+    page.locator("[data-testid=reset]").click()
+    banner.wait_for(state="hidden")
+    page.locator("[data-testid=play]").click()
+    page.wait_for_function("() => window.adaptlab.lastFrame.state === 'playing'")
+    watched.assert_clean()
+
+
 def test_every_control_is_labelled_and_reachable_by_keyboard(
     watched: Watched, base_url: str
 ) -> None:
