@@ -44,7 +44,7 @@ def check_against_simulations(lesson: Lesson, file: str) -> list[LessonIssue]:
             )
             continue
         p = having[0].parameters()[c.path]
-        if c.widget in ("slider", "number") and (c.min < p.lo or c.max > p.hi):
+        if c.min is not None and c.max is not None and (c.min < p.lo or c.max > p.hi):
             issues.append(
                 LessonIssue(
                     file,

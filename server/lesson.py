@@ -225,7 +225,7 @@ def _clean_loc(loc: tuple, data: Any) -> str:
     return ".".join(parts)
 
 
-def _message(err: dict) -> str:
+def _message(err: Any) -> str:
     msg = err["msg"]
     if err["type"] == "extra_forbidden":
         return "unknown key (not part of the lesson schema)"

@@ -572,21 +572,22 @@ class Session:
         # Only the poses that changed since the last frame: the viewer keeps the others
         # (a pedestal never moves, a paused arm neither), and a reset clears the memory.
         poses: dict[str, np.ndarray] = {}
-        for run, sim in self.sims.items():
+        for run_name, sim in self.sims.items():
             # 10 um / 1e-5 rad is far below a pixel; the rounding halves the JSON and lets
             # a body at rest compare equal to its last pose.
             matrices = np.round(scene.column_major(sim.body_poses()), POSE_DECIMALS)
             if not np.isfinite(matrices).all():  # a diverged arm keeps its last drawn pose
                 continue
-            last = self._sent_poses.get(run)
-            if last is None:
-                moved = range(len(matrices))
-            else:
-                moved = np.flatnonzero((matrices != last).any(axis=1)).tolist()
-            paths = self.paths[run]
+            last = self._sent_poses.get(run_name)
+            moved: list[int] = (
+                list(range(len(matrices)))
+                if last is None
+                else np.flatnonzero((matrices != last).any(axis=1)).tolist()
+            )
+            paths = self.paths[run_name]
             for index in moved:
                 poses[paths[index]] = matrices[index]
-            self._sent_poses[run] = matrices
+            self._sent_poses[run_name] = matrices
         return {
             "type": "frame",
             "seq": self.seq,
@@ -629,11 +630,11 @@ def _described_runs(lesson: Any) -> dict[str, dict[str, Any]]:
     if isinstance(controllers, Mapping):
         items: Iterable[tuple[str, Any]] = controllers.items()
     elif isinstance(controllers, list | tuple):
-        items = ((getattr(c, "name", None), c) for c in controllers)
+        items = ((str(getattr(c, "name", "")), c) for c in controllers)
     else:
         return found
     for name, spec in items:
-        if name is None:
+        if not name:
             continue
         found[str(name)] = {
             "label": getattr(spec, "label", None),

@@ -92,11 +92,12 @@ class Studio:
             opacity = 1.0 if i == 0 else 0.35
             handles = []
             for body in sim.bodies:
+                h: Any
                 name = f"/{run}/{body.name}"
                 rgb = ((body.color >> 16) & 255, (body.color >> 8) & 255, body.color & 255)
                 op = min(opacity, body.opacity)
                 if body.shape == "box":
-                    h = scene.add_box(name, color=rgb, dimensions=tuple(body.size), opacity=op)
+                    h = scene.add_box(name, color=rgb, dimensions=np.asarray(body.size), opacity=op)
                 elif body.shape == "cylinder":
                     # viser cylinders lie along z, meshcat's (and Body's) along y.
                     h = scene.add_cylinder(name, radius=body.size[0], height=body.size[1],
@@ -138,8 +139,7 @@ class Studio:
         speed.on_update(lambda _: setattr(self, "speed", float(speed.value)))
         self.plot = gui.add_uplot(
             data=(np.zeros(1),) + tuple(np.zeros(1) for _ in self.sims),
-            series=({"label": "t"},) + tuple({"label": f"|e| {r}", "stroke": c}
-                                             for r, c in zip(self.sims, _COLOURS, strict=False)),
+            series=self._series(),
             title="Tracking error norm", aspect=1.6)
         self.message = gui.add_markdown("")
         for run, sim in self.sims.items():
@@ -151,10 +151,16 @@ class Studio:
             save = gui.add_button("Save lesson")
             save.on_click(lambda _: self._report(self.save(Path(target.value))))
 
+    def _series(self) -> Any:
+        """uPlot series: time, then the error norm of each run."""
+        runs = zip(self.sims, _COLOURS, strict=False)
+        return ({"label": "t"},) + tuple({"label": f"|e| {r}", "stroke": c} for r, c in runs)
+
     def _add_input(self, run: str, p: Parameter) -> None:
         gui = self.server.gui
         value = p.value
         hint = f"{p.doc} [{p.unit}]" if p.unit else p.doc
+        h: Any
         if p.kind == "bool":
             h = gui.add_checkbox(p.path, initial_value=bool(value), hint=hint)
         elif p.kind == "choice":
@@ -163,14 +169,17 @@ class Studio:
             h = gui.add_slider(p.path, min=int(p.lo), max=int(p.hi), step=1,
                                initial_value=int(value), hint=hint)
         elif p.kind == "vector" and p.width == 2:
-            h = gui.add_vector2(p.path, initial_value=tuple(float(v) for v in value), hint=hint)
+            h = gui.add_vector2(p.path, initial_value=np.asarray(value, dtype=float), hint=hint)
         elif p.kind == "vector":
             return  # no widget for longer vectors; edit the YAML
         else:
             h = gui.add_number(p.path, initial_value=float(value),
                                min=p.lo if math.isfinite(p.lo) else None,
                                max=p.hi if math.isfinite(p.hi) else None, hint=hint)
-        h.on_update(lambda _, h=h: self._report(self.set(run, p.path, h.value)))
+        def apply(_: Any, h: Any = h) -> None:
+            self._report(self.set(run, p.path, h.value))
+
+        h.on_update(apply)
 
     def _report(self, text: str) -> None:
         self.message.content = text

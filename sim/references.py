@@ -17,9 +17,7 @@ import numpy as np
 
 
 class Reference:
-    """Base class: a desired trajectory of n coordinates."""
-
-    n: int
+    """Base class: a desired trajectory of n coordinates (``n`` is a property)."""
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError

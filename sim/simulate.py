@@ -230,6 +230,23 @@ def array_vector(
                      width=width)  # fmt: skip
 
 
+def attribute_parameter(
+    obj: Any, name: str, path: str, kind: str, lo: float, hi: float,
+    unit: str = "", doc: str = "", width: int = 1,
+) -> Parameter:
+    """A parameter stored as attribute ``name`` of ``obj`` (a reference, a force, ...):
+    kind "float" reads it as a float, "vector" as a (width,) array."""
+
+    def get() -> Any:
+        value = getattr(obj, name)
+        return float(value) if kind == "float" else np.array(value, dtype=float)
+
+    def put(value: Any) -> None:
+        setattr(obj, name, value)
+
+    return Parameter(path, kind, get, put, lo, hi, unit, doc, width=width)
+
+
 def coerce(p: Parameter, value: Any) -> Any:
     """Check a value against a parameter's kind and range; returns the clean value."""
     where = p.path

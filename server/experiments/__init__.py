@@ -8,14 +8,16 @@ module and add one line to ``SYSTEMS``.
 
 from __future__ import annotations
 
-from typing import Annotated, Union
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Annotated, Any, Union
 
 from pydantic import Field
 
 from server.experiments import dd_arm, flexible_link, mobile_manipulator, two_link_arm, unicycle
+from sim.simulate import Simulation
 
 #: experiment model -> builder; the model's `system` Literal is the key in lesson files.
-SYSTEMS = {
+SYSTEMS: dict[type, Callable[[Any, str], Simulation]] = {
     two_link_arm.ArmExperiment: two_link_arm.build,
     flexible_link.FlexibleLinkExperiment: flexible_link.build,
     unicycle.UnicycleExperiment: unicycle.build,
@@ -23,4 +25,7 @@ SYSTEMS = {
     mobile_manipulator.MobileManipulatorExperiment: mobile_manipulator.build,
 }
 
-Experiment = Annotated[Union[tuple(SYSTEMS)], Field(discriminator="system")]  # noqa: UP007
+if TYPE_CHECKING:  # the union is built at run time from SYSTEMS
+    Experiment = Any
+else:
+    Experiment = Annotated[Union[tuple(SYSTEMS)], Field(discriminator="system")]  # noqa: UP007

@@ -7,7 +7,7 @@ sim/systems/flexible_link.py.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -15,7 +15,7 @@ from pydantic import Field, model_validator
 from server.schema_types import Finite, Name, NonNeg, Strict, Vec2
 from sim.controllers.flexible_link_control import GAIN_SETS
 from sim.plants.flexible_link import FlexibleLinkParams
-from sim.references import Sinusoid, Step
+from sim.references import Reference, Sinusoid, Step
 from sim.systems.flexible_link import FlexControllerConfig, FlexibleLinkSimulation
 
 
@@ -128,7 +128,7 @@ class FlexibleLinkExperiment(Strict):
 def build(x: FlexibleLinkExperiment, name: str) -> FlexibleLinkSimulation:
     """The Simulation of controller ``name`` of a paper-002 experiment."""
     c = x.controllers[name]
-    common = dict(
+    common: dict[str, Any] = dict(
         kind=c.kind,
         Kv=c.Kv,
         Lambda=c.Lambda,
@@ -143,7 +143,7 @@ def build(x: FlexibleLinkExperiment, name: str) -> FlexibleLinkSimulation:
             F=g["F"] if c.F is None else c.F,
             G=g["G"] if c.G is None else c.G,
             kappa=g["kappa"] if c.kappa is None else c.kappa,
-            robust=g["robust"] if c.robust is None else c.robust,
+            robust=bool(g["robust"]) if c.robust is None else c.robust,
             Kz=c.Kz,
             Zm=c.Zm,
             alpha=c.alpha,
@@ -153,6 +153,7 @@ def build(x: FlexibleLinkExperiment, name: str) -> FlexibleLinkSimulation:
     else:
         ctrl = FlexControllerConfig(**common)
     r = x.reference
+    ref: Reference
     if r.kind == "step":
         ref = Step(np.array([r.amplitude]), np.zeros(1), r.t0)
     else:

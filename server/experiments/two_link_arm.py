@@ -13,7 +13,7 @@ from pydantic import Field, model_validator
 
 from server.schema_types import Name, NonNeg, Strict, Vec2
 from sim.plants.two_link_arm import TwoLinkArmParams
-from sim.references import NoDisturbance, Sinusoid, Step, TorquePulse, Waypoints
+from sim.references import NoDisturbance, Reference, Sinusoid, Step, TorquePulse, Waypoints
 from sim.systems.arm_friction import ArmFrictionSimulation, ControllerConfig, FrictionConfig
 
 
@@ -181,6 +181,7 @@ def build(x: ArmExperiment, name: str) -> ArmFrictionSimulation:
         ),
     )
     r = x.reference
+    ref: Reference
     if r.kind == "step":
         ref = Step(np.array(r.amplitude), np.array(r.initial), r.t0)
     elif r.kind == "sinusoid":

@@ -93,8 +93,10 @@ class DDArmParams:
         mass, COM and inertia and link-3 mass scaled, rotor inertias scaled."""
         m = (self.m[0], self.m[1] * m2, self.m[2] * m3)
         com = (self.com_x[0], self.com_x[1] * c2, self.com_x[2])
-        inertia = (self.inertia[0], tuple(I2 * v for v in self.inertia[1]), self.inertia[2])
-        arm = tuple(armature * a for a in self.armature)
+        i2 = self.inertia[1]
+        inertia = (self.inertia[0], (I2 * i2[0], I2 * i2[1], I2 * i2[2]), self.inertia[2])
+        a = self.armature
+        arm = (armature * a[0], armature * a[1], armature * a[2])
         return replace(self, m=m, com_x=com, inertia=inertia, armature=arm)
 
     def armature_array(self) -> np.ndarray:

@@ -136,7 +136,7 @@ def build_model(p: MobileManipulatorParams | None = None):
     }
     mass, com, inertia = p.body_inertias()
     place = p.placements()
-    ids = []
+    ids: list[int] = []
     for i in range(N_JOINTS):
         parent = 0 if PARENTS[i] < 0 else ids[PARENTS[i]]
         jid = model.addJoint(

@@ -20,6 +20,7 @@ Assumptions [A] (SPEC 1): q(0) = qdot(0) = 0 unless the reference starts elsewhe
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -39,6 +40,7 @@ from sim.simulate import (
     array_flag,
     array_float,
     array_vector,
+    attribute_parameter,
 )
 
 PAPER_FRICTION = np.array(
@@ -323,7 +325,7 @@ class ArmFrictionSimulation(Simulation):
         self._hidden = int(c.hidden)
         self._define_signals(SIGNALS)
         self._register_parameters()
-        self._model = None  # pinocchio model, built on first use (poses)
+        self._model: Any = None  # pinocchio model, built on first use (poses)
         self.bodies = _arm_bodies(self.plant)
         self._restart()
 
@@ -469,53 +471,23 @@ class ArmFrictionSimulation(Simulation):
             "beta1": "s/rad",
             "beta2": "s/rad",
         }
+        flat_friction = self._fric.reshape(-1)  # a view: writes reach the kernel's array
         for j in range(2):
             for c, name in enumerate(PARAMETER_NAMES):
-                add(
-                    Parameter(
-                        f"friction.joint{j + 1}.{name}",
-                        "float",
-                        lambda j=j, c=c: float(self._fric[j, c]),
-                        lambda v, j=j, c=c: self._fric.__setitem__((j, c), v),
-                        0.0,
-                        1e3,
-                        units[name],
-                        f"{name} of joint {j + 1} (3.1)",
-                    )
-                )
-        for name, lo, hi, unit in (
-            ("m1", 0.01, 100.0, "kg"),
-            ("m2", 0.01, 100.0, "kg"),
-            ("g", 0.0, 30.0, "m/s^2"),
+                add(array_float(flat_friction, j * len(PARAMETER_NAMES) + c,
+                                f"friction.joint{j + 1}.{name}", 0.0, 1e3, units[name],
+                                f"{name} of joint {j + 1} (3.1)"))  # fmt: skip
+        for name, idx, lo, hi, unit in (
+            ("m1", 2, 0.01, 100.0, "kg"),
+            ("m2", 3, 0.01, 100.0, "kg"),
+            ("g", 4, 0.0, 30.0, "m/s^2"),
         ):
-            idx = {"m1": 2, "m2": 3, "g": 4}[name]
-            add(
-                Parameter(
-                    f"plant.{name}",
-                    "float",
-                    lambda idx=idx: float(self._plant_arr[idx]),
-                    lambda v, idx=idx: self._plant_arr.__setitem__(idx, v),
-                    lo,
-                    hi,
-                    unit,
-                    f"true plant {name} (the controller never sees it)",
-                )
-            )
+            add(array_float(self._plant_arr, idx, f"plant.{name}", lo, hi, unit,
+                            f"true plant {name} (the controller never sees it)"))  # fmt: skip
         for fname in ("amplitude", "omega", "phase", "offset", "initial"):
             if hasattr(self.reference, fname):
-                add(
-                    Parameter(
-                        f"reference.{fname}",
-                        "vector",
-                        lambda f=fname: np.array(getattr(self.reference, f), dtype=float),
-                        lambda v, f=fname: setattr(self.reference, f, v),
-                        -100.0,
-                        100.0,
-                        "",
-                        f"reference {fname}",
-                        width=2,
-                    )
-                )
+                add(attribute_parameter(self.reference, fname, f"reference.{fname}", "vector",
+                                        -100.0, 100.0, "", f"reference {fname}", 2))  # fmt: skip
 
     def _set_jump_nodes(self, n: int) -> None:
         old = int(self._p[_P_NJUMP])

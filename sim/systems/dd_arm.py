@@ -22,6 +22,7 @@ Tip error (11): |FK(theta_r) - FK(theta)| in mm.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 from numba import njit
@@ -742,18 +743,10 @@ class DDArmSimulation(Simulation):
                 ("I2_scale", "link-2 inertia"),
                 ("armature_scale", "rotor inertias"),
             ):
-                add(
-                    Parameter(
-                        f"controller.model.{key}",
-                        "float",
-                        lambda k=key: float(self._model_scales[k]),
-                        lambda v, k=key: self._set_scale(k, v),
-                        0.0,
-                        3.0,
-                        "",
-                        f"CT model {doc} / true (1 = exact)",
-                    )
-                )
+                add(Parameter(f"controller.model.{key}", "float",
+                              partial(self._model_scales.__getitem__, key),
+                              partial(self._set_scale, key), 0.0, 3.0, "",
+                              f"CT model {doc} / true (1 = exact)"))  # fmt: skip
         if kind == 1:
             vec(_MB, "controller.M_bar", 1e-3, 100.0, "kg m^2", "average inertia M_bar (18)")
             vec(_ALPHA, "controller.alpha", 0.0, 100.0, "", "adaptation rate alpha (26)")
@@ -830,7 +823,8 @@ _HIDDEN_Z = -10.0  # [m] where the released load is parked, far below the floor
 def _tip_path(arm: DDArmParams, ref: PointToPoint) -> tuple[tuple[float, float, float], ...]:
     s = np.linspace(0.0, 1.0, 40)
     qs = np.asarray(ref.q_c)[None, :] + s[:, None] * np.asarray(ref.amplitude)[None, :]
-    return tuple(tuple(float(c) for c in frames(arm, q)[3][:3, 3]) for q in qs)
+    tips = [frames(arm, q)[3][:3, 3] for q in qs]
+    return tuple((float(p[0]), float(p[1]), float(p[2])) for p in tips)
 
 
 def _bodies(arm: DDArmParams, ref: PointToPoint) -> list[Body]:

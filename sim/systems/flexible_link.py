@@ -57,6 +57,7 @@ from sim.simulate import (
     array_flag,
     array_float,
     array_vector,
+    attribute_parameter,
 )
 
 KINDS = {"pd": 0, "pid": 1, "nn": 2}
@@ -82,7 +83,7 @@ class FlexControllerConfig:
     F: float = GAIN_SETS["simulation"]["F"]
     G: float = GAIN_SETS["simulation"]["G"]
     kappa: float = GAIN_SETS["simulation"]["kappa"]
-    robust: bool = GAIN_SETS["simulation"]["robust"]
+    robust: bool = bool(GAIN_SETS["simulation"]["robust"])
     Kz: float = 0.2
     Zm: float = 50.0
     alpha: float = 1.0
@@ -478,19 +479,9 @@ class FlexibleLinkSimulation(Simulation):
         )
         for fname in ("amplitude", "omega", "phase", "offset", "initial"):
             if hasattr(self.reference, fname):
-                add(
-                    Parameter(
-                        f"reference.{fname}",
-                        "vector",
-                        lambda f=fname: np.array(getattr(self.reference, f), dtype=float),
-                        lambda v, f=fname: setattr(self.reference, f, v),
-                        -100.0,
-                        100.0,
-                        "rad/s" if fname == "omega" else "rad",
-                        f"reference {fname}",
-                        width=1,
-                    )
-                )
+                unit = "rad/s" if fname == "omega" else "rad"
+                add(attribute_parameter(self.reference, fname, f"reference.{fname}", "vector",
+                                        -100.0, 100.0, unit, f"reference {fname}", 1))  # fmt: skip
 
     def _set_alpha(self, v: float) -> None:
         self._alpha = v

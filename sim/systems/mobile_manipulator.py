@@ -81,6 +81,7 @@ from sim.simulate import (
     Simulation,
     array_flag,
     array_float,
+    attribute_parameter,
 )
 
 
@@ -679,24 +680,15 @@ class MobileManipulatorSimulation(Simulation):
             )
         )  # fmt: skip
         for name, doc in (("t_on", "force starts [s]"), ("t_off", "force ends [s]")):
-            add(
-                Parameter(
-                    f"force.{name}", "float", lambda n=name: float(getattr(f, n)),
-                    lambda v, n=name: setattr(f, n, v), 0.0, 1e4, "s", doc,
-                )
-            )  # fmt: skip
+            add(attribute_parameter(f, name, f"force.{name}", "float", 0.0, 1e4, "s", doc))
         ref = self.reference
         for name, lo, hi, unit in (
             ("radius", 0.0, 0.4, "m"),
             ("omega", 0.0, 3.0, "rad/s"),
             ("rise", -0.1, 0.1, "m/s"),
         ):
-            add(
-                Parameter(
-                    f"reference.{name}", "float", lambda n=name: float(getattr(ref, n)),
-                    lambda v, n=name: setattr(ref, n, v), lo, hi, unit, f"helix {name}",
-                )
-            )  # fmt: skip
+            add(attribute_parameter(ref, name, f"reference.{name}", "float", lo, hi, unit,
+                                    f"helix {name}"))  # fmt: skip
         add(
             Parameter(
                 "reference.initial_error", "vector",

@@ -68,6 +68,7 @@ from sim.simulate import (
     array_flag,
     array_float,
     array_vector,
+    attribute_parameter,
 )
 
 KINDS = {"flc": 0, "martins": 1, "ansmc": 2}
@@ -614,18 +615,8 @@ class UnicycleSimulation(Simulation):
             vec(_P_SIG6, 6, "controller.sigma", 0.0, 1.0, "1/s", "sigma-modification")
             flag(_P_ADAPT, "controller.adapt", "parameter estimator on")
         for fname, lo, hi, unit in (("R", 0.1, 5.0, "m"), ("w", 0.01, 1.0, "rad/s")):
-            add(
-                Parameter(
-                    f"reference.{fname}",
-                    "float",
-                    lambda f=fname: float(getattr(self.reference, f)),
-                    lambda v, f=fname: setattr(self.reference, f, v),
-                    lo,
-                    hi,
-                    unit,
-                    f"figure-eight {fname}",
-                )
-            )
+            add(attribute_parameter(self.reference, fname, f"reference.{fname}", "float", lo, hi,
+                                    unit, f"figure-eight {fname}"))  # fmt: skip
 
     def _set_robot(self, name: str) -> None:
         self._robot = name
