@@ -69,7 +69,7 @@ controls:
     min: 0
     max: 1000000
     step: 5
-    help: "the paper uses 35; try 1000000 to see what an unstable learning rate does"
+    help: "the paper uses 35; try 1000000, then reset, to see what an unstable learning rate does"
   - id: learning_rate_s
     label: Learning rate S (both networks)
     path: controller.S

@@ -78,6 +78,40 @@ def _line(body: BodyLike, ghost: bool) -> dict[str, Any]:
     return lowered
 
 
+TRAIL_SUFFIX = "__trail"
+
+
+def trails(runs: Mapping[str, Sequence[BodyLike]]) -> list[dict[str, Any]]:
+    """What the page needs to draw the trail of every body marked ``trail``: the body's
+    pose path (whose translation it records), the trail's own path (at the world frame,
+    so it does not move with the body) and a ``set_object`` template of a two-point
+    line in the body's colour; the page replaces the template's positions with the
+    recorded ones. Ghost runs get ghost trails."""
+    out = []
+    for index, (run, bodies) in enumerate(runs.items()):
+        for body in bodies:
+            if not getattr(body, "trail", False):
+                continue
+            path = Path((ROOT, run, body.name + TRAIL_SUFFIX))
+            stub = _TrailStub(body.name + TRAIL_SUFFIX, body.color, getattr(body, "opacity", 1.0))
+            template = _line(stub, ghost=index > 0)
+            template["path"] = path.lower()
+            out.append({"body": body_path(run, body.name), "path": path.lower(),
+                        "template": _plain(template)})  # fmt: skip
+    return out
+
+
+class _TrailStub:
+    """A line body with two placeholder points: the shape of a trail's set_object."""
+
+    shape = "line"
+    size: Sequence[float] = ()
+    points = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+    def __init__(self, name: str, color: int, opacity: float) -> None:
+        self.name, self.color, self.opacity = name, color, opacity
+
+
 def _opacity(body: BodyLike, ghost: bool) -> float:
     own = float(getattr(body, "opacity", 1.0) or 1.0)
     return own * GHOST_OPACITY if ghost else own

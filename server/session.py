@@ -364,9 +364,11 @@ class Session:
 
     def scene(self) -> Message:
         """*worker* The viewer commands that build this session's 3D scene."""
+        bodies = {run: sim.bodies for run, sim in self.sims.items()}
         return {
             "type": "scene",
-            "commands": scene.scene_commands({run: sim.bodies for run, sim in self.sims.items()}),
+            "commands": scene.scene_commands(bodies),
+            "trails": scene.trails(bodies),
         }
 
     # -- event loop side ------------------------------------------------------------------

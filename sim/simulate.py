@@ -71,7 +71,7 @@ class Body:
     """A rigid body of the 3D view. shape: box (size = lx, ly, lz) | cylinder (radius,
     length along y) | sphere (radius,) | line (a polyline through ``points`` (N, 3) in
     the body frame, e.g. a reference path on the floor); colour 0xRRGGBB; sizes [m];
-    opacity in (0, 1]."""
+    opacity in (0, 1]; ``trail``: the view draws the path its origin leaves behind."""
 
     name: str
     shape: str
@@ -79,6 +79,7 @@ class Body:
     color: int
     points: tuple[tuple[float, float, float], ...] = ()
     opacity: float = 1.0
+    trail: bool = False
 
 
 @dataclass

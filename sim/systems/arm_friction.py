@@ -549,7 +549,7 @@ def _arm_bodies(p: TwoLinkArmParams) -> list[Body]:
         Body("joint1", "cylinder", (0.09, 0.14), 0x1F2937),
         Body("joint2", "cylinder", (0.08, 0.13), 0x1F2937),
         Body("mass1", "sphere", (0.11,), 0x1E40AF),
-        Body("mass2", "sphere", (0.10,), 0xB45309),
+        Body("mass2", "sphere", (0.10,), 0xB45309, trail=True),
     ]
 
 

@@ -837,7 +837,7 @@ def _bodies(arm: DDArmParams, ref: PointToPoint) -> list[Body]:
         Body("motor3", "cylinder", (0.09, 0.12), 0x1F2937),
         Body("forearm", "box", (arm.a3, 0.06, 0.06), 0xF59E0B),
         Body("load", "box", (0.12, 0.12, 0.12), 0xDC2626),
-        Body("tip", "sphere", (0.03,), 0x10B981),
+        Body("tip", "sphere", (0.03,), 0x10B981, trail=True),
         Body("tip_ref", "sphere", (0.025,), 0xA3A3A3, opacity=0.5),
         Body("tip_path", "line", (), 0x9CA3AF, points=_tip_path(arm, ref)),
     ]

@@ -519,7 +519,7 @@ def _link_bodies(p: FlexibleLinkParams) -> list[Body]:
         Body("pedestal", "cylinder", (0.035, _HUB_HEIGHT - 0.04), 0x555B66),
         Body("hub", "cylinder", (_HUB_RADIUS, 0.08), 0x1F2937),
         *beam,
-        Body("tip", "sphere", (0.025,), 0xF59E0B),
+        Body("tip", "sphere", (0.025,), 0xF59E0B, trail=True),
         Body("reference", "box", (p.length, 0.004, 0.004), 0x22C55E, opacity=0.5),
     ]
 

@@ -749,7 +749,7 @@ def _bodies(p: MobileManipulatorParams, ref: HelixReference) -> list[Body]:
         Body("module1", "cylinder", (0.05, p.h1), 0x3B82F6),
         Body("link2", "box", (p.l2, 0.06, 0.06), 0xF59E0B),
         Body("link3", "box", (p.l3, 0.05, 0.05), 0x10B981),
-        Body("ee", "sphere", (0.025,), 0xEF4444),
+        Body("ee", "sphere", (0.025,), 0xEF4444, trail=True),
         Body("ee_desired", "sphere", (0.02,), 0x22C55E, opacity=0.5),
         Body("helix", "line", (), 0x22C55E, points=tuple(map(tuple, path.tolist()))),
         Body("force_arrow", "cylinder", (0.008, _ARROW_LENGTH), 0xA855F7),

@@ -650,7 +650,7 @@ def _robot_bodies(ref: FigureEight) -> list[Body]:
         Body("wheel_left", "cylinder", (_WHEEL_R, _WHEEL_W), 0x1A1A1A),
         Body("wheel_right", "cylinder", (_WHEEL_R, _WHEEL_W), 0x1A1A1A),
         Body("castor", "sphere", (_CASTOR_R,), 0x9E9E9E),
-        Body("point_of_interest", "sphere", (0.025,), 0xFDD835),
+        Body("point_of_interest", "sphere", (0.025,), 0xFDD835, trail=True),
         Body("desired_point", "sphere", (0.04,), 0x2E7D32, opacity=0.8),
         Body("reference_path", "line", (), 0x1565C0, points=path),
     ]

@@ -19,6 +19,8 @@ const stats = (window.adaptlab = {
   acks: [],
   errors: [],
   diverged: null,
+  // points recorded per trail, {"/adaptlab/run/body": n}
+  trailPoints: () => Object.fromEntries(viewer.trails.map((t) => [t.body, t.points.length])),
 });
 
 // /lessons/{id} -> id; /static/lesson.html?lesson=id also works for debugging.
@@ -113,7 +115,7 @@ function onMessage(msg) {
       onHello(msg);
       break;
     case "scene":
-      viewer.applyScene(msg.commands ?? []);
+      viewer.applyScene(msg.commands ?? [], msg.trails ?? []);
       break;
     case "frame":
       onFrame(msg);

@@ -5,10 +5,16 @@
 // `MeshCat`. We never call `viewer.connect()`: meshcat's own websocket/zmq
 // server is not used, every command arrives in our `scene` and `frame` messages.
 
+const HIDDEN_BELOW_M = -1; // a body origin this far below the floor is hidden
+const TRAIL_POINTS = 1500; // the newest positions kept per trail
+const TRAIL_STEP_M = 0.002; // a new point only once the body has moved 2 mm
+const TRAIL_REDRAW_EVERY = 4; // new points between two redraws of a trail
+
 export class RobotViewer {
   constructor(element) {
     this.element = element;
     this.viewer = null;
+    this.trails = [];
     this.reframe();
     if (typeof window.MeshCat === "undefined") {
       element.textContent = "The 3D viewer could not be loaded (/vendor/meshcat/main.min.js).";
@@ -43,6 +49,9 @@ export class RobotViewer {
     for (const m of Object.values(poses)) {
       const p = [m[12], m[13], m[14]]; // translation of a column-major 4x4
       if (!p.every(Number.isFinite)) continue;
+      // Bodies that are out of play (a released load, a force arrow while no force
+      // acts) are parked below the floor: they must not pull the camera away.
+      if (p[2] < HIDDEN_BELOW_M) continue;
       // Robots stand on the floor (z = 0): keep it in view.
       box ??= { lo: [p[0], p[1], 0], hi: [p[0], p[1], 0] };
       for (let i = 0; i < 3; i++) {
@@ -84,16 +93,43 @@ export class RobotViewer {
   }
 
   // A `scene` message: meshcat commands (set_object, set_transform,
-  // set_property, delete), applied in order.
-  applyScene(commands) {
+  // set_property, delete), applied in order, and the trails to record. A new
+  // scene (a reset) starts every trail afresh.
+  applyScene(commands, trails = []) {
     if (!this.viewer) return;
-    for (const cmd of commands) {
-      try {
-        this.viewer.handle_command(cmd);
-      } catch (err) {
-        console.warn("adaptlab: meshcat command failed", cmd.type, cmd.path, err);
-      }
+    for (const cmd of commands) this.command(cmd);
+    this.trails = trails.map((t) => ({ ...t, points: [], sinceDraw: 0 }));
+  }
+
+  command(cmd) {
+    try {
+      this.viewer.handle_command(cmd);
+    } catch (err) {
+      console.warn("adaptlab: meshcat command failed", cmd.type, cmd.path, err);
     }
+  }
+
+  // Trails: each frame's pose of a trail body adds its position (column-major:
+  // the translation is entries 12..14); every few frames the line is redrawn
+  // from the server's template with the recorded points.
+  recordTrails(poses) {
+    for (const trail of this.trails) {
+      const m = poses[trail.body];
+      if (!m) continue;
+      const p = [m[12], m[13], m[14]];
+      const last = trail.points[trail.points.length - 1];
+      if (last && Math.hypot(p[0] - last[0], p[1] - last[1], p[2] - last[2]) < TRAIL_STEP_M) continue;
+      trail.points.push(p);
+      if (trail.points.length > TRAIL_POINTS) trail.points.shift();
+      if (++trail.sinceDraw >= TRAIL_REDRAW_EVERY && trail.points.length >= 2) this.drawTrail(trail);
+    }
+  }
+
+  drawTrail(trail) {
+    trail.sinceDraw = 0;
+    const cmd = structuredClone(trail.template);
+    cmd.object.geometries[0].data.attributes.position.array = trail.points.flat();
+    this.command(cmd);
   }
 
   // A frame's `poses`: {"/meshcat/path": [16 floats, column-major]}.
@@ -102,6 +138,7 @@ export class RobotViewer {
   applyPoses(poses) {
     if (!this.viewer || !poses) return;
     if (this.autoFrame) this.followBodies(poses);
+    this.recordTrails(poses);
     for (const [path, matrix] of Object.entries(poses)) {
       this.viewer.handle_command({ type: "set_transform", path, matrix });
     }

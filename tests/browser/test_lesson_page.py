@@ -428,8 +428,15 @@ def test_bad_value_and_divergence_are_explained_on_the_page(
     page.wait_for_function(f"() => window.adaptlab.framesReceived > {frames + 5}")
     assert page.locator("[data-testid=diverged-banner]").is_hidden()
 
+    # From rest a rate of 1e6 blows up within milliseconds. (Mid-run it depends on the
+    # state: with a small filtered error the e-modification keeps the weights bounded.)
     box.fill("1000000")
     box.press("Enter")
+    page.wait_for_function(
+        "() => window.adaptlab.acks.some((a) => a.id === 'learning_rate_e' && a.value === 1000000)"
+    )
+    page.locator("[data-testid=reset]").click()
+    page.locator("[data-testid=play]").click()
     banner = page.locator("[data-testid=diverged-banner]")
     banner.wait_for(state="visible")
     text = banner.inner_text()
@@ -442,6 +449,21 @@ def test_bad_value_and_divergence_are_explained_on_the_page(
     banner.wait_for(state="hidden")
     page.locator("[data-testid=play]").click()
     page.wait_for_function("() => window.adaptlab.lastFrame.state === 'playing'")
+    watched.assert_clean()
+
+
+def test_trail_of_a_moving_robot_is_drawn_and_reset_clears_it(
+    watched: Watched, base_url: str
+) -> None:
+    """Paper 001's robot leaves a trail (its point of interest); reset starts it again."""
+    page = watched.page
+    hello = _open_lesson(watched, base_url, "p001_race")
+    first = hello["runs"][0]["name"]
+    body = f"/adaptlab/{first}/point_of_interest"
+    page.locator("[data-testid=play]").click()
+    page.wait_for_function(f"() => (window.adaptlab.trailPoints()['{body}'] || 0) > 30")
+    page.locator("[data-testid=reset]").click()
+    page.wait_for_function(f"() => (window.adaptlab.trailPoints()['{body}'] || 0) < 30")
     watched.assert_clean()
 
 
