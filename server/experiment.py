@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from server.experiments import SYSTEMS
-from server.lesson import Lesson, LessonIssue
+from server.lesson import Lesson, LessonIssue, line_finder
 from sim.simulate import Result, Simulation, run
 
 
@@ -27,78 +27,52 @@ def build_simulations(experiment, names: list[str] | None = None) -> dict[str, S
 
 
 def check_against_simulations(lesson: Lesson, file: str) -> list[LessonIssue]:
-    """Checks that need the built simulations: control paths and ranges, plot signals."""
+    """Checks that need the built simulations: control paths and ranges, plot signals.
+
+    Each issue carries the line of the offending key in ``file`` (when it can be read).
+    """
     issues: list[LessonIssue] = []
+    lines = line_finder(file)
+
+    def issue(loc: tuple, shown: str, message: str) -> None:
+        issues.append(LessonIssue(file, lines(loc), shown, message))
+
     sims = build_simulations(lesson.experiment)
-    for c in lesson.controls:
+    for i, c in enumerate(lesson.controls):
         targets = [c.target] if c.target else lesson.runs
         having = [sims[t] for t in targets if c.path in sims[t].parameters()]
         if not having:
-            issues.append(
-                LessonIssue(
-                    file,
-                    0,
-                    f"controls.{c.id}.path",
-                    f"no run of this lesson has a parameter {c.path!r}",
-                )
-            )
+            issue(("controls", i, "path"), f"controls.{c.id}.path",
+                  f"no run of this lesson has a parameter {c.path!r}")
             continue
         p = having[0].parameters()[c.path]
         if c.min is not None and c.max is not None and (c.min < p.lo or c.max > p.hi):
-            issues.append(
-                LessonIssue(
-                    file,
-                    0,
-                    f"controls.{c.id}",
-                    f"range [{c.min}, {c.max}] exceeds what {c.path} accepts [{p.lo:g}, {p.hi:g}]",
-                )
-            )
+            issue(("controls", i, "max" if c.max > p.hi else "min"), f"controls.{c.id}",
+                  f"range [{c.min}, {c.max}] exceeds what {c.path} accepts [{p.lo:g}, {p.hi:g}]")
         if c.widget == "toggle" and p.kind != "bool":
-            issues.append(
-                LessonIssue(
-                    file,
-                    0,
-                    f"controls.{c.id}.widget",
-                    f"a toggle needs a true/false parameter; {c.path} is {p.kind}",
-                )
-            )
+            issue(("controls", i, "widget"), f"controls.{c.id}.widget",
+                  f"a toggle needs a true/false parameter; {c.path} is {p.kind}")
         if c.widget == "select" and p.kind == "choice":
             bad = [o.value for o in c.options or [] if o.value not in p.choices]
             if bad:
-                issues.append(
-                    LessonIssue(
-                        file,
-                        0,
-                        f"controls.{c.id}.options",
-                        f"{bad} not among {', '.join(p.choices)}",
-                    )
-                )
+                issue(("controls", i, "options"), f"controls.{c.id}.options",
+                      f"{bad} not among {', '.join(p.choices)}")
     any_sim = next(iter(sims.values()))
-    for plot in lesson.plots:
-        for s in plot.signals:
-            base = s.split("[")[0]
+    for i, plot in enumerate(lesson.plots):
+        for k, name in enumerate(plot.signals):
+            base = name.split("[")[0]
             sig = any_sim.signals.get(base)
             if sig is None:
-                issues.append(
-                    LessonIssue(
-                        file,
-                        0,
-                        f"plots.{plot.id}.signals",
-                        f"unknown signal {s!r} (known: {', '.join(any_sim.signals)})",
-                    )
-                )
-            elif "[" in s and int(s.split("[")[1][:-1]) >= sig.width:
-                issues.append(
-                    LessonIssue(
-                        file, 0, f"plots.{plot.id}.signals", f"{s}: {base} has {sig.width} columns"
-                    )
-                )
-        for r in plot.runs or []:
-            if r not in sims:
-                issues.append(
-                    LessonIssue(file, 0, f"plots.{plot.id}.runs", f"{r!r} is not a controller")
-                )
-    return issues
+                issue(("plots", i, "signals", k), f"plots.{plot.id}.signals",
+                      f"unknown signal {name!r} (known: {', '.join(any_sim.signals)})")
+            elif "[" in name and int(name.split("[")[1][:-1]) >= sig.width:
+                issue(("plots", i, "signals", k), f"plots.{plot.id}.signals",
+                      f"{name}: {base} has {sig.width} columns")
+        for k, run_name in enumerate(plot.runs or []):
+            if run_name not in sims:
+                issue(("plots", i, "runs", k), f"plots.{plot.id}.runs",
+                      f"{run_name!r} is not a controller")
+    return issues  # fmt: skip
 
 
 def run_headless(

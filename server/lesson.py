@@ -238,6 +238,16 @@ def _message(err: Any) -> str:
     return msg
 
 
+def line_finder(file: str):
+    """A function mapping a key path (e.g. ("controls", 2, "path")) to its line in
+    ``file``; 0 for every path when the file cannot be read or parsed."""
+    try:
+        node = _compose_checked(Path(file).read_text(encoding="utf-8"), file)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, LessonError):
+        node = None
+    return lambda loc: 0 if node is None else _line_of(node, tuple(loc))
+
+
 def parse_lesson(text: str, file: str = "<lesson>", data_override: Any = None) -> Lesson:
     """Validate lesson text; raises LessonError listing every problem with its line."""
     try:

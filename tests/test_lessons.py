@@ -104,6 +104,7 @@ def test_control_paths_are_checked_against_the_simulation(tmp_path):
     )
     issues = check_against_simulations(load_lesson(f), str(f))
     assert issues and "controller.wobble" in issues[0].message
+    assert issues[0].line == 7, "the issue points at the control's line"
 
 
 def test_checked_in_schema_is_current():
