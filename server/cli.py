@@ -6,6 +6,7 @@ adaptlab run LESSON.yaml [--controller NAME ...] [--set key.path=value ...]
 adaptlab check [PATH ...]                               validate lessons (exit 1 on error)
 adaptlab approx                                         paper 000 Sec. 5.3 as JSON
 adaptlab schema                                         regenerate lessons/lesson.schema.json
+adaptlab studio LESSON.yaml [--port 8080]               instructor's studio (viser)
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--host", default=None, help="interface (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="port (default 8000)")
     p.add_argument("--lessons", type=Path, default=None, help="lessons directory")
+    p.set_defaults(func=_serve)
 
     p = sub.add_parser("run", help="run a lesson's experiment headless")
     p.add_argument("lesson", type=Path)
@@ -45,25 +47,29 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--duration", type=float, default=None, help="seconds (default: lesson's)")
     p.add_argument("--out", type=Path, default=None, help="write every signal (.csv or .json)")
+    p.set_defaults(func=_run)
 
     p = sub.add_parser("check", help="validate lesson files")
     p.add_argument("paths", nargs="*", type=Path, help="files or directories (default lessons/)")
+    p.set_defaults(func=_check)
 
     p = sub.add_parser("approx", help="paper 000 Sec. 5.3: approximating jump functions")
     p.add_argument("--iterations", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_approx)
 
-    sub.add_parser("schema", help="regenerate lessons/lesson.schema.json")
+    p = sub.add_parser("schema", help="regenerate lessons/lesson.schema.json")
+    p.set_defaults(func=_schema)
 
     p = sub.add_parser("studio", help="instructor's studio (viser) for one lesson")
     p.add_argument("lesson", type=Path)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)
+    p.set_defaults(func=_studio)
 
     args = parser.parse_args(argv)
-    return {"serve": _serve, "run": _run, "check": _check, "approx": _approx, "schema": _schema}[
-        args.command
-    ](args)
+    # Every subparser carries its handler, so none can be registered without one.
+    return int(args.func(args))
 
 
 def _serve(args) -> int:

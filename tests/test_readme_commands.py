@@ -1,0 +1,119 @@
+"""Every command the README shows, run in a subprocess as a user types it.
+
+`./scripts/test` itself is what runs this file, so it is the one command left out;
+`./scripts/start` and `adaptlab serve` are started, asked for a page over HTTP on a free
+loopback port, and stopped; `adaptlab studio` likewise answers HTTP on its port.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+
+from tests.conftest import LESSONS, ROOT
+
+ADAPTLAB = str(Path(sys.executable).parent / "adaptlab")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        args, cwd=ROOT, capture_output=True, text=True, timeout=timeout, check=False
+    )
+
+
+def _answers_http(cmd: list[str], url: str, timeout: float = 90) -> str:
+    """Start ``cmd``, wait until ``url`` answers 200, return the body; always stop it."""
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + timeout
+        while True:
+            assert proc.poll() is None, f"{' '.join(cmd)} exited: {proc.stdout.read()}"
+            try:
+                with urllib.request.urlopen(url, timeout=2) as resp:
+                    assert resp.status == 200
+                    return resp.read().decode()
+            except OSError:
+                assert time.monotonic() < deadline, f"{' '.join(cmd)}: {url} never answered"
+                time.sleep(0.3)
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_readme_lists_these_commands():
+    readme = (ROOT / "README.md").read_text()
+    for cmd in ("./scripts/start", "./scripts/test", "adaptlab serve", "adaptlab run",
+                "adaptlab check", "adaptlab studio", "adaptlab approx", "adaptlab schema"):
+        assert cmd in readme, f"README no longer shows {cmd}; update this test"  # fmt: skip
+
+
+def test_scripts_start_serves_the_catalogue():
+    port = _free_port()
+    body = _answers_http(["./scripts/start", "--port", str(port)], f"http://127.0.0.1:{port}/")
+    assert "p000_jump_nodes" in body or "Adaptive Control Lab" in body
+
+
+def test_adaptlab_serve_with_lessons_dir():
+    port = _free_port()
+    body = _answers_http(
+        [ADAPTLAB, "serve", "--port", str(port), "--lessons", str(LESSONS)],
+        f"http://127.0.0.1:{port}/api/lessons",
+    )
+    assert "p000_step" in body
+
+
+def test_adaptlab_run_prints_the_summary():
+    res = _run(ADAPTLAB, "run", "lessons/p000_step.yaml", "--controller", "augmented_nn")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout.splitlines()[0])
+    assert summary["controller"] == "augmented_nn"
+    assert len(summary["rms_error"]) == 2
+
+
+def test_adaptlab_check_passes_on_the_bundled_lessons():
+    res = _run(ADAPTLAB, "check")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert res.stdout.count(": ok") == len(list(LESSONS.glob("*.yaml")))
+
+
+def test_adaptlab_approx_prints_json():
+    res = _run(ADAPTLAB, "approx")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)
+
+
+def test_adaptlab_schema_is_up_to_date():
+    schema = LESSONS / "lesson.schema.json"
+    before = schema.read_text()
+    res = _run(ADAPTLAB, "schema")
+    assert res.returncode == 0, res.stderr
+    assert schema.read_text() == before, "lesson.schema.json was stale: commit the new one"
+
+
+def test_adaptlab_studio_answers_http():
+    port = _free_port()
+    cmd = [ADAPTLAB, "studio", "lessons/p000_jump_nodes.yaml", "--port", str(port)]
+    body = _answers_http(cmd,
+                         f"http://127.0.0.1:{port}/")  # fmt: skip
+    assert "<html" in body.lower()
