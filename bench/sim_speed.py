@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 from sim.simulate import run  # noqa: E402
-from sim.systems.arm_friction import ArmFrictionSimulation, ControllerConfig  # noqa: E402
+from sim.systems.arm_friction import ArmFrictionSimulation  # noqa: E402
 from sim.systems.arm_friction_numpy import run_numpy_loop, smoothed_rhs  # noqa: E402
 
 CONTROLLERS = {"pd": ("pd", 0), "standard_nn": ("nn", 0), "augmented_nn": ("nn", 3)}
@@ -44,7 +44,9 @@ print(time.perf_counter() - t0)
 
 def _make(name):
     kind, nodes = CONTROLLERS[name]
-    return ArmFrictionSimulation(name, controller=ControllerConfig(kind=kind, jump_nodes=nodes))
+    values = {} if kind == "pd" else {"controller.jump_nodes": nodes,
+                                      "controller.fast_bias": nodes > 0}  # fmt: skip
+    return ArmFrictionSimulation(name, controller=kind, values=values)
 
 
 def _best_of(fn, repeats):

@@ -31,7 +31,7 @@ experiment:
   reference: {kind: step, amplitude: [1.0, 1.0]}
   controllers:
     augmented_nn: {kind: nn, jump_nodes: 3}
-    standard_nn: {kind: nn, jump_nodes: 0}
+    standard_nn: {kind: nn, jump_nodes: 0, fast_bias: false}
   dt: 0.001
   duration: 10
   seed: 0

@@ -21,7 +21,7 @@ experiment:
   reference: {kind: sinusoid, amplitude: [1.0, 1.0], omega: [1.0, 1.0], phase: [0.0, 1.5707963267948966]}
   controllers:
     pd: {kind: pd}
-    standard_nn: {kind: nn, jump_nodes: 0}
+    standard_nn: {kind: nn, jump_nodes: 0, fast_bias: false}
     augmented_nn: {kind: nn, jump_nodes: 3}
   dt: 0.001
   duration: 20

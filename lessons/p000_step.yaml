@@ -22,7 +22,7 @@ experiment:
   reference: {kind: step, amplitude: [1.0, 1.0]}
   controllers:
     pd: {kind: pd}
-    standard_nn: {kind: nn, jump_nodes: 0}
+    standard_nn: {kind: nn, jump_nodes: 0, fast_bias: false}
     augmented_nn: {kind: nn, jump_nodes: 3}
   dt: 0.001
   duration: 10

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import math
+from typing import Annotated, Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+
+from sim.parameters import Table
+from sim.simulate import ParameterError, coerce
 
 NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -16,3 +20,67 @@ class Strict(BaseModel):
     """A lesson mapping: unknown keys are refused."""
 
     model_config = ConfigDict(extra="forbid")
+
+
+def table_field(table: Table, path: str, **extra: Any) -> Any:
+    """A pydantic ``Field`` for parameter ``path`` of ``table``: the spec's default, its
+    description (doc, unit, range) and its range in the JSON schema. ``TableModel`` checks
+    the value with the live check itself."""
+    spec = table[path]
+    schema: dict[str, Any] = {"x-path": path}
+    if spec.unit:
+        schema["x-unit"] = spec.unit
+    if spec.kind in ("float", "int") and math.isfinite(spec.lo):
+        schema["minimum"] = spec.lo
+    if spec.kind in ("float", "int") and math.isfinite(spec.hi):
+        schema["maximum"] = spec.hi
+    default = spec.default_value()
+    kwargs: dict[str, Any] = (
+        {"default_factory": lambda: list(default)} if isinstance(default, list)
+        else {"default": default}
+    )  # fmt: skip
+    return Field(**kwargs, description=spec.describe(), json_schema_extra=schema, **extra)
+
+
+class TableModel(Strict):
+    """A lesson mapping whose keys are parameters ``PREFIX.key`` of a system's ``TABLE``.
+
+    Every such value is checked with the live simulation's own check
+    (``sim.simulate.coerce``), so a lesson accepts exactly what ``sim.set`` accepts.
+    """
+
+    TABLE: ClassVar[Table]
+    PREFIX: ClassVar[str]
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _in_table_range(cls, value: Any, info: ValidationInfo) -> Any:
+        path = f"{cls.PREFIX}.{info.field_name}"
+        if value is None or path not in cls.TABLE:
+            return value
+        try:
+            coerce(cls.TABLE[path], value)
+        except ParameterError as exc:
+            raise ValueError(str(exc).removeprefix(f"{path}: ")) from None
+        return value
+
+
+def run_values(experiment: BaseModel, run: str, table: Table) -> dict[str, Any]:
+    """Parameter path -> the lesson's value for controller ``run`` of ``experiment``, for
+    every path of ``table`` that applies to that controller and that the lesson holds.
+
+    ``controller.X`` is ``experiment.controllers[run].X``; any other ``a.b.c`` is
+    ``experiment.a.b.c`` (the mapping docs/architecture.md and the studio use).
+    """
+    controller = experiment.controllers[run]  # type: ignore[attr-defined]
+    out: dict[str, Any] = {}
+    for spec in table:
+        if not spec.applies_to(controller.kind):
+            continue
+        head, *rest = spec.path.split(".")
+        node: Any = controller if head == "controller" else getattr(experiment, head, None)
+        for key in rest:
+            node = getattr(node, key, None)
+        if node is not None:
+            out[spec.path] = node
+    return out

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from sim.parameters import Spec, Table, VectorLayout, decode, encode
+
 
 class ParameterError(ValueError):
     """A parameter path that does not exist, or a value of the wrong kind or range."""
@@ -66,6 +68,42 @@ class Divergence:
     advice: str
 
 
+# Why a kernel stopped: the second value every ``_advance`` returns. Plain ints, so the
+# numba kernels compare against them as literals; each system says in plain words what a
+# code means for its robot in its ``STOPS`` table (``Explanation``).
+OK = 0  # ran every step asked for
+NONFINITE = 1  # a state or signal became inf or nan
+TOO_FAST = 2  # a joint or wheel spun faster than the system's physical bound
+WEIGHTS = 3  # adaptive weights grew past the system's bound
+BENDING = 4  # a flexible link bent far outside the small-deflection model
+LOST = 5  # the robot left the path far behind
+SINGULAR = 6  # the arm reached a singular pose
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """A stop reason in plain words. ``message`` and ``advice`` are format strings with
+    ``{t}`` (time [s], 3 decimals) and ``{lower}`` (the settings the system names for
+    the controller that ran, ``Simulation.to_lower()``)."""
+
+    message: str
+    advice: str = "Reset, then lower {lower}."
+
+
+SignalSpec = tuple[str, int, str, tuple[str, ...], str]  # name, width, unit, labels, doc
+
+
+def signal_columns(spec: list[SignalSpec]) -> dict[str, int]:
+    """First column of each signal of a step() block ("t" is column 0): a kernel writes
+    ``row[C["tau"] + j]``, never a literal offset."""
+    cols, at = {"t": 0}, 1
+    for name, width, *_ in spec:
+        cols[name] = at
+        at += width
+    cols["_width"] = at
+    return cols
+
+
 @dataclass(frozen=True)
 class Body:
     """A rigid body of the 3D view. shape: box (size = lx, ly, lz) | cylinder (radius,
@@ -94,10 +132,13 @@ class Result:
 
 
 class Simulation:
-    """Base of every closed loop. Subclasses set ``dt``, call ``_define_signals`` and
-    ``_add_parameter``, and implement ``_advance``, ``_restart``, ``body_poses``."""
+    """Base of every closed loop. Subclasses set ``TABLE`` (their parameters, sim/parameters.py)
+    and ``STOPS`` (their stop reasons in words), call ``_define_signals`` and ``bind`` /
+    ``bind_slots``, and implement ``_advance``, ``_restart``, ``body_poses``."""
 
     bodies: list[Body]
+    TABLE: Table
+    STOPS: dict[int, Explanation] = {}
 
     def __init__(self, name: str, dt: float, seed: int) -> None:
         if not (dt > 0 and math.isfinite(dt)):
@@ -123,6 +164,39 @@ class Simulation:
 
     def _add_parameter(self, p: Parameter) -> None:
         self._params[p.path] = p
+
+    def bind(self, path: str, get: Callable[[], Any], put: Callable[[Any], None]) -> None:
+        """Make ``path`` of ``TABLE`` live: range, unit and doc come from its spec."""
+        s: Spec = self.TABLE[path]
+        self._params[path] = Parameter(path, s.kind, get, put, s.lo, s.hi, s.unit, s.doc,
+                                       s.choices, s.width)  # fmt: skip
+
+    def bind_slot(self, path: str, arr: np.ndarray, at: int,
+                  put: Callable[[Any], None] | None = None) -> None:
+        """Make ``path`` live, stored in ``arr[at : at + width]`` (any float array the
+        kernel reads: a parameter vector, a plant's or friction's array). ``put``, if
+        given, runs instead of the plain slot write (it must write the slot itself)."""
+        spec = self.TABLE[path]
+        view = arr[at : at + spec.width]
+
+        def get() -> Any:
+            return decode(spec, view)
+
+        def write(value: Any) -> None:
+            view[:] = encode(spec, value)
+
+        self.bind(path, get, put or write)  # fmt: skip
+
+    def bind_slots(
+        self,
+        layout: VectorLayout,
+        vec: np.ndarray,
+        paths: list[str] | None = None,
+        setters: dict[str, Callable[[Any], None]] | None = None,
+    ) -> None:
+        """``bind_slot`` every spec of ``layout`` (or ``paths``) stored in ``vec``."""
+        for path in layout.offset if paths is None else paths:
+            self.bind_slot(path, vec, layout.offset[path], (setters or {}).get(path))
 
     # -- time -----------------------------------------------------------------------
     @property
@@ -188,7 +262,20 @@ class Simulation:
         raise NotImplementedError
 
     def _explain(self, reason: int, t: float) -> Divergence:
-        return Divergence(t, "the simulation produced a non-finite value", "reset and lower a gain")
+        """The stop ``reason`` of ``STOPS`` (non-finite when the system has no entry)."""
+        how = self.STOPS.get(reason) or self.STOPS.get(NONFINITE) or Explanation(
+            "The simulation produced a non-finite number at t = {t} s."
+        )
+        words = {"t": f"{t:.3f}", "lower": self.to_lower()}
+        return Divergence(t, how.message.format(**words), how.advice.format(**words))
+
+    def to_lower(self) -> str:
+        """The settings to lower after a divergence, in words (e.g. "the gain Kv")."""
+        return "the gains"
+
+    def _times(self, n: int) -> np.ndarray:
+        """(n,) times [s] of the next n steps."""
+        return (self.steps_done + np.arange(n)) * self.dt
 
     def body_poses(self) -> np.ndarray:
         """(n_bodies, 4, 4) world transforms of ``bodies`` for the current state."""
@@ -248,7 +335,7 @@ def attribute_parameter(
     return Parameter(path, kind, get, put, lo, hi, unit, doc, width=width)
 
 
-def coerce(p: Parameter, value: Any) -> Any:
+def coerce(p: Parameter | Spec, value: Any) -> Any:
     """Check a value against a parameter's kind and range; returns the clean value."""
     where = p.path
     if p.kind == "bool":
@@ -290,13 +377,14 @@ def _numeric(value: Any) -> bool:
     )
 
 
-def _check_range(p: Parameter, arr: np.ndarray) -> None:
+def _check_range(p: Parameter | Spec, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f"{p.path}: value must be finite, got {arr.tolist()}")
     if np.any(arr < p.lo) or np.any(arr > p.hi):
         unit = f" {p.unit}" if p.unit else ""
+        shown = ", ".join(f"{x:g}" for x in arr.tolist())
         raise ParameterError(
-            f"{p.path}: {arr.tolist() if arr.size > 1 else arr[0]!r} is outside "
+            f"{p.path}: {f'[{shown}]' if arr.size > 1 else shown} is outside "
             f"[{p.lo:g}, {p.hi:g}]{unit}"
         )
 

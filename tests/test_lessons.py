@@ -65,7 +65,7 @@ def test_out_of_range_value(tmp_path):
     text = GOOD.replace("{kind: pd}", "{kind: nn, jump_nodes: 9}")
     (issue,) = _issues(tmp_path, text)
     assert issue.path == "experiment.controllers.pd.jump_nodes"
-    assert "less than or equal to 6" in issue.message
+    assert "9 is outside [0, 6]" in issue.message
 
 
 def test_every_error_is_reported_at_once(tmp_path):

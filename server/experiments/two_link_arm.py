@@ -11,74 +11,87 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from server.schema_types import Name, NonNeg, Strict, Vec2
-from sim.plants.two_link_arm import TwoLinkArmParams
+from server.schema_types import Name, NonNeg, Strict, TableModel, Vec2, run_values, table_field
+from sim.friction import PARAMETER_NAMES
 from sim.references import NoDisturbance, Reference, Sinusoid, Step, TorquePulse, Waypoints
-from sim.systems.arm_friction import ArmFrictionSimulation, ControllerConfig, FrictionConfig
+from sim.systems.arm_friction import TABLE, ArmFrictionSimulation
+
+ARM = TABLE  # every default, range and description below comes from the paper's table
 
 
-class ArmPlant(Strict):
+class ArmPlant(TableModel):
     """The true two-link arm (paper 000, Sec. 7). Lengths [m], masses [kg]."""
 
-    a1: float = Field(1.1, gt=0, le=10, description="length of link 1 [m]")
-    a2: float = Field(1.0, gt=0, le=10, description="length of link 2 [m]")
-    m1: float = Field(3.0, gt=0, le=100, description="point mass at the tip of link 1 [kg]")
-    m2: float = Field(2.3, gt=0, le=100, description="point mass at the tip of link 2 [kg]")
-    g: float = Field(9.8, ge=0, le=30, description="gravity [m/s^2] (9.8 as in the Lewis book)")
+    TABLE, PREFIX = ARM, "plant"
+    a1: float = table_field(ARM, "plant.a1")
+    a2: float = table_field(ARM, "plant.a2")
+    m1: float = table_field(ARM, "plant.m1")
+    m2: float = table_field(ARM, "plant.m2")
+    g: float = table_field(ARM, "plant.g")
     q0: Vec2 | None = Field(
         None, description="initial angles [rad]; default 0, or on the reference"
     )
     qdot0: Vec2 | None = Field(None, description="initial velocities [rad/s]")
 
 
-class JointFriction(Strict):
-    """Friction parameters of one joint, eq. (3.1)."""
+class JointFriction(TableModel):
+    """Friction parameters of one joint, eq. (3.1) (both joints have the same ranges)."""
 
-    alpha0: NonNeg = Field(description="Coulomb level [N m]")
-    alpha1: NonNeg = Field(description="static minus Coulomb level [N m] (Stribeck peak)")
-    alpha2: NonNeg = Field(
-        description="viscous term [N m] in (3.1), [N m s/rad] in the viscous models"
-    )
-    beta1: NonNeg = Field(description="Stribeck decay [s/rad]")
-    beta2: NonNeg = Field(description="viscous saturation rate [s/rad]")
+    TABLE, PREFIX = ARM, "friction.joint1"
+    alpha0: float = Field(description=ARM["friction.joint1.alpha0"].describe())
+    alpha1: float = Field(description=ARM["friction.joint1.alpha1"].describe())
+    alpha2: float = Field(description=ARM["friction.joint1.alpha2"].describe())
+    beta1: float = Field(description=ARM["friction.joint1.beta1"].describe())
+    beta2: float = Field(description=ARM["friction.joint1.beta2"].describe())
 
 
-class ArmFriction(Strict):
+def _joint_default(j: int) -> JointFriction:
+    return JointFriction(**{n: ARM.default(f"friction.joint{j}.{n}") for n in PARAMETER_NAMES})
+
+
+class ArmFriction(TableModel):
     """Per-joint friction model and parameters (paper 000, Sec. 3.1; sim/friction.py)."""
 
+    TABLE, PREFIX = ARM, "friction"
     model: Literal[
         "coulomb", "coulomb_viscous", "static_coulomb_viscous", "stribeck", "stribeck_viscous"
-    ] = "stribeck"
-    joint1: JointFriction = JointFriction(alpha0=35, alpha1=1.1, alpha2=0.9, beta1=50, beta2=65)
-    joint2: JointFriction = JointFriction(alpha0=38, alpha1=1.0, alpha2=0.95, beta1=55, beta2=60)
+    ] = table_field(ARM, "friction.model")
+    joint1: JointFriction = Field(default_factory=lambda: _joint_default(1))
+    joint2: JointFriction = Field(default_factory=lambda: _joint_default(2))
 
 
-class PDController(Strict):
-    """PD on the filtered error, tau = Kv r, r = e_dot + Lambda e."""
+class PDController(TableModel):
+    """PD on the filtered error, tau = Kv r, r = e_dot + Lambda e (2.10)."""
 
+    TABLE, PREFIX = ARM, "controller"
     kind: Literal["pd"]
-    Lambda: Vec2 = Field([5.0, 5.0], description="filtered-error gain [1/s]")
-    Kv: Vec2 = Field([20.0, 20.0], description="gain [N m s/rad]")
+    Lambda: Vec2 = table_field(ARM, "controller.Lambda")
+    Kv: Vec2 = table_field(ARM, "controller.Kv")
 
 
-class NNController(Strict):
-    """Standard (jump_nodes: 0) or augmented NN controller of paper 000, (6.18)-(6.29)."""
+class NNController(TableModel):
+    """Standard (jump_nodes: 0, fast_bias: false) or augmented NN controller of paper 000,
+    (6.18)-(6.29)."""
 
+    TABLE, PREFIX = ARM, "controller"
     kind: Literal["nn"]
-    Lambda: Vec2 = Field([5.0, 5.0], description="filtered-error gain [1/s]")
-    Kv: Vec2 = Field([20.0, 20.0], description="gain [N m s/rad]")
-    hidden: int = Field(10, ge=1, le=100, description="sigmoid hidden units L")
-    S: NonNeg = Field(10.0, description="learning rate of W1 (6.27)")
-    T: NonNeg = Field(10.0, description="learning rate of V1 (6.28)")
-    E: NonNeg = Field(35.0, description="learning rate of W2 (6.29)")
-    k: NonNeg = Field(0.01, description="e-modification gain")
-    jump_nodes: int = Field(3, ge=0, le=6, description="jump nodes per joint; 0 = standard NN")
-    two_sided: bool = Field(False, description="nodes phi_k(qdot) and phi_k(-qdot)")
-    jump_basis: Literal["polynomial", "sigmoid_jump", "sigmoid_ratio", "tanh"] = "sigmoid_jump"
-    left_continuous: bool = False
-    robust: bool = Field(False, description="robustifying term (6.25)")
-    Kz: NonNeg = 0.1
-    Zb: NonNeg = 10.0
+    Lambda: Vec2 = table_field(ARM, "controller.Lambda")
+    Kv: Vec2 = table_field(ARM, "controller.Kv")
+    hidden: int = table_field(ARM, "controller.hidden")
+    S: float = table_field(ARM, "controller.S")
+    T: float = table_field(ARM, "controller.T")
+    E: float = table_field(ARM, "controller.E")
+    k: float = table_field(ARM, "controller.k")
+    jump_nodes: int = table_field(ARM, "controller.jump_nodes")
+    fast_bias: bool = table_field(ARM, "controller.fast_bias")
+    two_sided: bool = table_field(ARM, "controller.two_sided")
+    jump_basis: Literal["polynomial", "sigmoid_jump", "sigmoid_ratio", "tanh"] = table_field(
+        ARM, "controller.jump_basis"
+    )
+    left_continuous: bool = table_field(ARM, "controller.left_continuous")
+    robust: bool = table_field(ARM, "controller.robust")
+    Kz: float = table_field(ARM, "controller.Kz")
+    Zb: float = table_field(ARM, "controller.Zb")
 
 
 ArmController = Annotated[PDController | NNController, Field(discriminator="kind")]
@@ -152,34 +165,6 @@ Experiment = ArmExperiment  # a discriminated union on `system` as papers are ad
 
 def build(x: ArmExperiment, name: str) -> ArmFrictionSimulation:
     """The Simulation of controller ``name`` of a paper-000 experiment."""
-    c = x.controllers[name]
-    if isinstance(c, NNController):
-        ctrl = ControllerConfig(
-            kind="nn",
-            lam=np.array(c.Lambda),
-            kv=np.array(c.Kv),
-            hidden=c.hidden,
-            S=c.S,
-            T=c.T,
-            E=c.E,
-            k=c.k,
-            jump_nodes=c.jump_nodes,
-            two_sided=c.two_sided,
-            jump_basis=c.jump_basis,
-            left_continuous=c.left_continuous,
-            robust=c.robust,
-            Kz=c.Kz,
-            Zb=c.Zb,
-        )
-    else:
-        ctrl = ControllerConfig(kind="pd", lam=np.array(c.Lambda), kv=np.array(c.Kv), jump_nodes=0)
-    f = x.friction
-    fric = FrictionConfig(
-        model=f.model,
-        params=np.array(
-            [[j.alpha0, j.alpha1, j.alpha2, j.beta1, j.beta2] for j in (f.joint1, f.joint2)]
-        ),
-    )
     r = x.reference
     ref: Reference
     if r.kind == "step":
@@ -196,16 +181,16 @@ def build(x: ArmExperiment, name: str) -> ArmFrictionSimulation:
         if d is None
         else TorquePulse(np.array(d.magnitude), d.t_on, math.inf if d.t_off is None else d.t_off)
     )
-    p = x.plant
+    values = {p: np.array(v) if isinstance(v, list) else v
+              for p, v in run_values(x, name, TABLE).items()}  # fmt: skip
     return ArmFrictionSimulation(
         name=name,
-        plant=TwoLinkArmParams(p.a1, p.a2, p.m1, p.m2, p.g),
-        friction=fric,
-        controller=ctrl,
+        controller=x.controllers[name].kind,
+        values=values,
         reference=ref,
         disturbance=dist,
         dt=x.dt,
         seed=x.seed,
-        q0=None if p.q0 is None else np.array(p.q0),
-        qdot0=None if p.qdot0 is None else np.array(p.qdot0),
+        q0=None if x.plant.q0 is None else np.array(x.plant.q0),
+        qdot0=None if x.plant.qdot0 is None else np.array(x.plant.qdot0),
     )

@@ -105,21 +105,23 @@ def _powers_into(kind: int, z: float, left_continuous: bool, n_nodes: int, phi_b
 def jump_layer(
     qdot: np.ndarray,
     n_nodes: int,
+    bias: bool,
     two_sided: bool,
     kind: int,
     left_continuous: bool,
     phi_bar: np.ndarray,
 ) -> None:
-    """phi_bar = [1, phi_k(qdot_j) ..., phi_k(-qdot_j) ...] with inactive slots 0
-    (all zeros when n_nodes = 0).
+    """phi_bar = [b, phi_k(qdot_j) ..., phi_k(-qdot_j) ...] with inactive slots 0;
+    b = 1 with the fast layer's ``bias``, else 0 (the standard NN: no nodes, no bias).
 
     qdot : (n_joints,) [rad/s]; n_nodes in 0..MAX_JUMP_NODES (k = 0..n_nodes-1).
     Equal to jump_activation slot by slot (tests/sim/test_approximators.py).
     """
     phi_bar[:] = 0.0
+    if bias:
+        phi_bar[0] = 1.0
     if n_nodes == 0:
-        return  # a standard network: no W2 at all, not even its bias row
-    phi_bar[0] = 1.0
+        return
     for j in range(qdot.shape[0]):
         _powers_into(kind, qdot[j], left_continuous, n_nodes, phi_bar, jump_slot(j, 0, 0))
         if two_sided:

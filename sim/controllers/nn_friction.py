@@ -53,6 +53,7 @@ def nn_control(
     W1: np.ndarray,
     W2: np.ndarray,
     n_jump: int,
+    fast_bias: bool,
     two_sided: bool,
     basis: int,
     left_continuous: bool,
@@ -76,6 +77,9 @@ def nn_control(
 ) -> None:
     """NN part of (6.18) at one instant, then one Euler step dt [s] of (6.27)-(6.29).
 
+    n_jump jump nodes per joint and, with ``fast_bias``, the bias row of W2 (6.12); the
+    standard NN is n_jump = 0 without the fast bias.
+
     Shapes: x_bar (n_in+1,), qdot (n,), r (n,), V1 (n_in+1, L), W1 (L+1, n),
     W2 (rows, n), updated in place; outputs f_hat, f_jump, v_robust (n,) [N m] and
     norms (3,) = Frobenius norms of W1, W2, V1 *before* the step (the weights that made
@@ -89,7 +93,7 @@ def nn_control(
     for l in range(L):
         s_bar[1 + l] = s[l]
     output_layer(W1, s_bar, f_hat)
-    jump_layer(qdot, n_jump, two_sided, basis, left_continuous, phi_bar)
+    jump_layer(qdot, n_jump, fast_bias, two_sided, basis, left_continuous, phi_bar)
     output_layer(W2, phi_bar, f_jump)
     for i in range(n):
         f_hat[i] += f_jump[i]

@@ -19,79 +19,106 @@ Assumptions [A] (SPEC 1): q(0) = qdot(0) = 0 unless the reference starts elsewhe
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numba import njit
 
-from sim.approximators.jump_basis import BASIS_IDS, MAX_JUMP_NODES, jump_layer_size
+from sim.approximators.jump_basis import BASIS_IDS, MAX_JUMP_NODES, jump_layer_size, jump_slot
 from sim.controllers.filtered_error import filtered_error
 from sim.controllers.nn_friction import nn_control, nn_input
 from sim.friction import MODEL_IDS, PARAMETER_NAMES, friction_magnitude, set_valued_velocity_update
+from sim.linalg import Y_TO_Z, frobenius, translation
+from sim.parameters import Spec, Table, VectorLayout
 from sim.plants.two_link_arm import TwoLinkArmParams, coriolis_matrix, gravity, mass_matrix
 from sim.references import Disturbance, NoDisturbance, Reference, Step
 from sim.simulate import (
+    NONFINITE,
+    OK,
+    TOO_FAST,
+    WEIGHTS,
     Body,
-    Divergence,
-    Parameter,
+    Explanation,
     ParameterError,
     Simulation,
-    array_flag,
-    array_float,
-    array_vector,
     attribute_parameter,
+    signal_columns,
 )
 
-PAPER_FRICTION = np.array(
-    [[35.0, 1.1, 0.9, 50.0, 65.0], [38.0, 1.0, 0.95, 55.0, 60.0]]
-)  # (alpha0, alpha1, alpha2, beta1, beta2) per joint, paper 000 Sec. 7 [P]
+# Paper 000 Sec. 7 [P]: (alpha0, alpha1, alpha2, beta1, beta2) per joint.
+_PAPER_FRICTION = ((35.0, 1.1, 0.9, 50.0, 65.0), (38.0, 1.0, 0.95, 55.0, 60.0))
+_FRICTION_UNITS = {"alpha0": "N m", "alpha1": "N m", "alpha2": "N m", "beta1": "s/rad",
+                   "beta2": "s/rad"}  # fmt: skip
+_NN = ("nn",)  # specs of the network only (the PD controller has Lambda and Kv)
 
 
-@dataclass
-class FrictionConfig:
-    """Per-joint friction: model name (sim.friction.MODEL_IDS) and (2, 5) parameters."""
-
-    model: str = "stribeck"
-    params: np.ndarray = field(default_factory=lambda: PAPER_FRICTION.copy())
-
-
-@dataclass
-class ControllerConfig:
-    """PD ("pd") or NN ("nn") controller of paper 000 with the paper's defaults [P].
-
-    lam : (2,) [1/s], kv : (2,) [N m s/rad]; S, T, E, k scalars (times identity);
-    hidden : L sigmoid units; jump_nodes : nodes k = 0..jump_nodes-1 per joint
-    (0 = the standard NN); robust : the term (6.25) with Kz, Zb [A: 0.1, 10].
-    """
-
-    kind: str = "nn"
-    lam: np.ndarray = field(default_factory=lambda: np.array([5.0, 5.0]))
-    kv: np.ndarray = field(default_factory=lambda: np.array([20.0, 20.0]))
-    hidden: int = 10
-    S: float = 10.0
-    T: float = 10.0
-    E: float = 35.0
-    k: float = 0.01
-    jump_nodes: int = 3
-    two_sided: bool = False
-    jump_basis: str = "sigmoid_jump"
-    left_continuous: bool = False
-    robust: bool = False
-    Kz: float = 0.1
-    Zb: float = 10.0
-    v1_scale: float = 1.0
+def _choices(ids: dict[str, int]) -> tuple[str, ...]:
+    """Names of a kernel's id table in id order (the slot stores the index)."""
+    names = tuple(sorted(ids, key=ids.__getitem__))
+    assert [ids[n] for n in names] == list(range(len(names))), ids
+    return names
 
 
-# Kernel parameter vector layout (floats; integers and flags stored as 0/1).
-_P_KIND, _P_NJUMP, _P_TWO, _P_BASIS, _P_LEFT = 0, 1, 2, 3, 4
-_P_S, _P_T, _P_E, _P_K, _P_ROB, _P_KZ, _P_ZB = 5, 6, 7, 8, 9, 10, 11
-_P_LAM, _P_KV = 12, 14  # two entries each
-_P_FMODEL = 16
-_N_P = 17
+#: Every parameter of paper 000's closed loop, declared once (sim/parameters.py).
+TABLE = Table("two_link_arm", [
+    Spec("plant.a1", 1.1, lo=0.01, hi=10.0, unit="m", doc="length of link 1 (7.1)", live=False),
+    Spec("plant.a2", 1.0, lo=0.01, hi=10.0, unit="m", doc="length of link 2 (7.1)", live=False),
+    Spec("plant.m1", 3.0, lo=0.01, hi=100.0, unit="kg",
+         doc="point mass at the tip of link 1 (7.1); the controller never sees it"),
+    Spec("plant.m2", 2.3, lo=0.01, hi=100.0, unit="kg",
+         doc="point mass at the tip of link 2 (7.1); the controller never sees it"),
+    Spec("plant.g", 9.8, lo=0.0, hi=30.0, unit="m/s^2", doc="gravity (9.8 as in the Lewis book)"),
+    Spec("friction.model", "stribeck", kind="choice", choices=_choices(MODEL_IDS),
+         doc="friction model (3.1) or one of Fig. 3.1"),
+    *(Spec(f"friction.joint{j + 1}.{name}", _PAPER_FRICTION[j][c], lo=0.0, hi=1e3,
+           unit=_FRICTION_UNITS[name], doc=f"{name} of joint {j + 1} (3.1), Sec. 7")
+      for j in range(2) for c, name in enumerate(PARAMETER_NAMES)),
+    Spec("controller.Lambda", 5.0, kind="vector", width=2, lo=0.0, hi=1e3, unit="1/s",
+         doc="filtered-error gain Lambda (2.6)"),
+    Spec("controller.Kv", 20.0, kind="vector", width=2, lo=0.0, hi=1e4, unit="N m s/rad",
+         doc="PD gain Kv (2.10)"),
+    Spec("controller.hidden", 10, kind="int", lo=1, hi=100, controllers=_NN,
+         doc="sigmoid hidden units L (a change re-draws V1 and zeroes W1)"),
+    Spec("controller.S", 10.0, lo=0.0, hi=1e6, controllers=_NN, doc="learning rate S of W1 (6.27)"),
+    Spec("controller.T", 10.0, lo=0.0, hi=1e6, controllers=_NN, doc="learning rate T of V1 (6.28)"),
+    Spec("controller.E", 35.0, lo=0.0, hi=1e6, controllers=_NN, doc="learning rate E of W2 (6.29)"),
+    Spec("controller.k", 0.01, lo=0.0, hi=10.0, controllers=_NN, doc="e-modification gain k"),
+    Spec("controller.jump_nodes", 3, kind="int", lo=0, hi=MAX_JUMP_NODES, controllers=_NN,
+         doc="jump nodes per joint (k = 0 .. n-1) (6.12); 0 and no fast bias: the standard NN"),
+    Spec("controller.fast_bias", True, kind="bool", controllers=_NN,
+         doc="the bias row of the fast (jump) layer W2 (6.12), switchable apart from the nodes"),
+    Spec("controller.two_sided", False, kind="bool", controllers=_NN,
+         doc="jump nodes of qdot and of -qdot"),
+    Spec("controller.jump_basis", "sigmoid_jump", kind="choice", choices=_choices(BASIS_IDS),
+         controllers=_NN, doc="jump basis (4.8), (4.22), (4.46), (4.47)"),
+    Spec("controller.left_continuous", False, kind="bool", controllers=_NN,
+         doc="left-continuous jump basis (Corollary 2)"),
+    Spec("controller.robust", False, kind="bool", controllers=_NN,
+         doc="robustifying term (6.25)"),
+    Spec("controller.Kz", 0.1, lo=0.0, hi=100.0, controllers=_NN, doc="robust gain Kz (6.25) [A]"),
+    Spec("controller.Zb", 10.0, lo=0.0, hi=1e4, controllers=_NN, doc="weight bound Zb (6.25) [A]"),
+])  # fmt: skip
 
-# Divergence reasons returned by the kernel.
-OK, NONFINITE, TOO_FAST, WEIGHTS = 0, 1, 2, 3
+# The kernel's parameter vector: these specs in this order (controller.hidden is a shape).
+LAYOUT = VectorLayout(TABLE, [
+    "controller.jump_nodes", "controller.two_sided", "controller.jump_basis",
+    "controller.left_continuous", "controller.S", "controller.T", "controller.E",
+    "controller.k", "controller.robust", "controller.Kz", "controller.Zb",
+    "controller.Lambda", "controller.Kv", "friction.model", "controller.fast_bias",
+])  # fmt: skip
+_O = LAYOUT.offset
+_P_NJUMP, _P_TWO, _P_BASIS = _O["controller.jump_nodes"], _O["controller.two_sided"], \
+    _O["controller.jump_basis"]  # fmt: skip
+_P_LEFT, _P_S, _P_T, _P_E = _O["controller.left_continuous"], _O["controller.S"], \
+    _O["controller.T"], _O["controller.E"]  # fmt: skip
+_P_K, _P_ROB, _P_KZ, _P_ZB = _O["controller.k"], _O["controller.robust"], _O["controller.Kz"], \
+    _O["controller.Zb"]  # fmt: skip
+_P_LAM, _P_KV, _P_FMODEL = _O["controller.Lambda"], _O["controller.Kv"], _O["friction.model"]
+_P_BIAS = _O["controller.fast_bias"]
+_P_KIND = LAYOUT.size  # one more slot: 1.0 for the NN, 0.0 for PD (not a parameter)
+_N_P = LAYOUT.size + 1
+
 MAX_SPEED = 200.0  # [rad/s] far beyond any physical motion of this arm
 MAX_WEIGHT_NORM = 1e5
 
@@ -110,15 +137,19 @@ SIGNALS = [
     ("norm_W2", 1, "", ("||W2||",), "Frobenius norm of W2"),
     ("norm_V1", 1, "", ("||V1||",), "Frobenius norm of V1"),
 ]
+_C = signal_columns(SIGNALS)
+C_Q, C_QDOT, C_QD, C_E, C_R, C_TAU = _C["q"], _C["qdot"], _C["q_d"], _C["e"], _C["r"], _C["tau"]
+C_FRIC, C_FHAT, C_FJUMP, C_FTRUE = _C["f_friction"], _C["f_hat"], _C["f_hat_jump"], _C["f_true"]
+C_NW1, C_NW2, C_NV1, N_COLUMNS = _C["norm_W1"], _C["norm_W2"], _C["norm_V1"], _C["_width"]
 
-
-@njit(cache=True)
-def _frobenius(A):
-    acc = 0.0
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            acc += A[i, j] * A[i, j]
-    return np.sqrt(acc)
+STOPS = {
+    WEIGHTS: Explanation("The network weights grew without bound at t = {t} s."),
+    TOO_FAST: Explanation(
+        f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {{t}} s: the loop is unstable.",
+        "Reset, then lower {lower} or Kv.",
+    ),
+    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s."),
+}
 
 
 # nogil: the server steps sessions on worker threads, which then really run in parallel.
@@ -164,7 +195,7 @@ def _advance_kernel(
     phi_bar = np.zeros(rows2)
     g = np.empty(L)
     norms = np.empty(3)
-    norms[0], norms[1], norms[2] = _frobenius(W1), _frobenius(W2), _frobenius(V1)
+    norms[0], norms[1], norms[2] = frobenius(W1), frobenius(W2), frobenius(V1)
     v_free = np.empty(nq)
     v_new = np.empty(nq)
     bound = np.empty(nq)
@@ -190,6 +221,7 @@ def _advance_kernel(
                 W1,
                 W2,
                 n_jump,
+                p[_P_BIAS] > 0.5,
                 p[_P_TWO] > 0.5,
                 int(p[_P_BASIS]),
                 p[_P_LEFT] > 0.5,
@@ -236,15 +268,15 @@ def _advance_kernel(
         row = out[i]
         row[0] = (k0 + i) * dt
         for j in range(nq):
-            row[1 + j] = q[j]
-            row[3 + j] = v[j]
-            row[5 + j] = qd[j]
-            row[7 + j] = e[j]
-            row[9 + j] = r[j]
-            row[11 + j] = tau[j]
-            row[13 + j] = impulse[j] / dt
-            row[15 + j] = f_hat[j]
-            row[17 + j] = f_jump[j]
+            row[C_Q + j] = q[j]
+            row[C_QDOT + j] = v[j]
+            row[C_QD + j] = qd[j]
+            row[C_E + j] = e[j]
+            row[C_R + j] = r[j]
+            row[C_TAU + j] = tau[j]
+            row[C_FRIC + j] = impulse[j] / dt
+            row[C_FHAT + j] = f_hat[j]
+            row[C_FJUMP + j] = f_jump[j]
         # f(x) of (2.8): M (qdd_d + Lambda e_dot) + Vm (qd_dot + Lambda e) + G + F.
         for j in range(nq):
             a_j = 0.0
@@ -252,15 +284,15 @@ def _advance_kernel(
             for m in range(nq):
                 a_j += M[j, m] * (qddd_blk[i, m] + lam[m] * edot[m])
                 b_j += Vm[j, m] * (qdd[m] + lam[m] * e[m])
-            row[19 + j] = a_j + b_j + G[j] + impulse[j] / dt
+            row[C_FTRUE + j] = a_j + b_j + G[j] + impulse[j] / dt
         # Norms of the weights that acted at t_k (nn_control has already stepped them).
         nw1, nw2, nv1 = norms[0], norms[1], norms[2]
-        row[21] = nw1
-        row[22] = nw2
-        row[23] = nv1
+        row[C_NW1] = nw1
+        row[C_NW2] = nw2
+        row[C_NV1] = nv1
 
         finite = True
-        for c in range(24):
+        for c in range(N_COLUMNS):
             if not np.isfinite(row[c]):
                 finite = False
         if not finite or not (np.isfinite(v_new[0]) and np.isfinite(v_new[1])):
@@ -279,19 +311,20 @@ def _advance_kernel(
 class ArmFrictionSimulation(Simulation):
     """Live/batch simulation of paper 000's two-link arm with friction.
 
-    Parameters (``sim.parameters()``): plant.a1, plant.a2, plant.m1, plant.m2, plant.g;
-    friction.model, friction.joint{1,2}.{alpha0,...}; controller.Kv, controller.Lambda,
-    controller.S/T/E/k, controller.jump_nodes, controller.two_sided,
-    controller.jump_basis, controller.left_continuous, controller.hidden,
-    controller.robust, controller.Kz, controller.Zb; reference fields.
+    ``controller``: "pd" (2.10 with f_hat = 0) or "nn" (the standard or augmented NN);
+    ``values``: parameter path -> value for any path of ``TABLE`` that applies to that
+    controller (the rest keep the paper's defaults). The live parameters are those paths
+    plus the reference's fields (``reference.amplitude``, ...).
     """
+
+    TABLE = TABLE
+    STOPS = STOPS
 
     def __init__(
         self,
         name: str = "augmented_nn",
-        plant: TwoLinkArmParams | None = None,
-        friction: FrictionConfig | None = None,
-        controller: ControllerConfig | None = None,
+        controller: str = "nn",
+        values: Mapping[str, Any] | None = None,
         reference: Reference | None = None,
         disturbance: Disturbance | None = None,
         dt: float = 1e-3,
@@ -300,29 +333,25 @@ class ArmFrictionSimulation(Simulation):
         qdot0: np.ndarray | None = None,
     ) -> None:
         super().__init__(name, dt, seed)
-        self.plant = plant or TwoLinkArmParams()
-        self.friction = friction or FrictionConfig()
-        self.controller = controller or ControllerConfig()
+        if controller not in ("pd", "nn"):
+            raise ParameterError(f"controller.kind: expected pd or nn, got {controller!r}")
+        self.kind = controller
+        self.values = TABLE.resolve(dict(values or {}))
+        v = self.values
+        self.plant = TwoLinkArmParams(v["plant.a1"], v["plant.a2"], v["plant.m1"], v["plant.m2"],
+                                      v["plant.g"])  # fmt: skip
         self.reference = reference or Step()
         self.disturbance = disturbance or NoDisturbance()
         self._q0, self._qdot0 = q0, qdot0
-        c = self.controller
-        if c.kind not in ("pd", "nn"):
-            raise ParameterError(f"controller.kind: expected pd or nn, got {c.kind!r}")
         self._plant_arr = self.plant.as_array()
-        self._fric = np.ascontiguousarray(self.friction.params, dtype=np.float64).copy()
+        self._fric = np.array([[v[f"friction.joint{j + 1}.{n}"] for n in PARAMETER_NAMES]
+                               for j in range(2)])  # fmt: skip
+        if controller == "pd":  # PD: the network is off and has no nodes
+            v = {**v, "controller.jump_nodes": 0, "controller.fast_bias": False}
         self._p = np.zeros(_N_P)
-        self._p[_P_KIND] = 1.0 if c.kind == "nn" else 0.0
-        self._p[_P_NJUMP] = c.jump_nodes
-        self._p[_P_TWO] = float(c.two_sided)
-        self._p[_P_BASIS] = BASIS_IDS[c.jump_basis]
-        self._p[_P_LEFT] = float(c.left_continuous)
-        self._p[_P_S], self._p[_P_T], self._p[_P_E], self._p[_P_K] = c.S, c.T, c.E, c.k
-        self._p[_P_ROB], self._p[_P_KZ], self._p[_P_ZB] = float(c.robust), c.Kz, c.Zb
-        self._p[_P_LAM : _P_LAM + 2] = c.lam
-        self._p[_P_KV : _P_KV + 2] = c.kv
-        self._p[_P_FMODEL] = MODEL_IDS[self.friction.model]
-        self._hidden = int(c.hidden)
+        self._p[: LAYOUT.size] = LAYOUT.pack(v)
+        self._p[_P_KIND] = 1.0 if controller == "nn" else 0.0
+        self._hidden = int(v["controller.hidden"])
         self._define_signals(SIGNALS)
         self._register_parameters()
         self._model: Any = None  # pinocchio model, built on first use (poses)
@@ -343,12 +372,12 @@ class ArmFrictionSimulation(Simulation):
     def _init_weights(self) -> None:
         rng = np.random.default_rng(self.seed)
         n_in = 10
-        self.V1 = rng.uniform(-1.0, 1.0, size=(n_in + 1, self._hidden)) * self.controller.v1_scale
+        self.V1 = rng.uniform(-1.0, 1.0, size=(n_in + 1, self._hidden))
         self.W1 = np.zeros((self._hidden + 1, 2))
         self.W2 = np.zeros((jump_layer_size(2), 2))
 
     def _advance(self, n: int, out: np.ndarray) -> tuple[int, int]:
-        t = (self.steps_done + np.arange(n)) * self.dt
+        t = self._times(n)
         q_d, qd_dot, qd_ddot = self.reference.evaluate(t)
         tau_d = self.disturbance.evaluate(t)
         k, reason = _advance_kernel(
@@ -372,141 +401,45 @@ class ArmFrictionSimulation(Simulation):
         )
         return int(k), int(reason)
 
-    def _explain(self, reason: int, t: float) -> Divergence:
-        lower = "the learning rates S, T and E" if self._p[_P_KIND] > 0.5 else "the gain Kv"
-        if reason == WEIGHTS:
-            return Divergence(
-                t,
-                f"The network weights grew without bound at t = {t:.3f} s.",
-                f"Reset, then lower {lower}.",
-            )
-        if reason == TOO_FAST:
-            return Divergence(
-                t,
-                f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {t:.3f} s: "
-                "the loop is unstable.",
-                f"Reset, then lower {lower} or Kv.",
-            )
-        return Divergence(
-            t,
-            f"The simulation produced a non-finite number at t = {t:.3f} s.",
-            f"Reset, then lower {lower}.",
-        )
+    def to_lower(self) -> str:
+        return "the learning rates S, T and E" if self.kind == "nn" else "the gain Kv"
 
     # -- parameters -----------------------------------------------------------------
     def _register_parameters(self) -> None:
-        p = self._p
-        add = self._add_parameter
-
-        def slot(idx: int, path: str, lo: float, hi: float, unit: str = "", doc: str = ""):
-            add(array_float(p, idx, path, lo, hi, unit, doc))
-
-        def vec(idx: int, path: str, lo: float, hi: float, unit: str, doc: str):
-            add(array_vector(p, idx, 2, path, lo, hi, unit, doc))
-
-        vec(_P_KV, "controller.Kv", 0.0, 1e4, "N m s/rad", "PD gain Kv (2.10)")
-        vec(_P_LAM, "controller.Lambda", 0.0, 1e3, "1/s", "filtered-error gain Lambda (2.6)")
-        slot(_P_S, "controller.S", 0.0, 1e6, "", "learning rate S of W1 (6.27)")
-        slot(_P_T, "controller.T", 0.0, 1e6, "", "learning rate T of V1 (6.28)")
-        slot(_P_E, "controller.E", 0.0, 1e6, "", "learning rate E of W2 (6.29)")
-        slot(_P_K, "controller.k", 0.0, 10.0, "", "e-modification gain k")
-        slot(_P_KZ, "controller.Kz", 0.0, 100.0, "", "robust gain Kz (6.25)")
-        slot(_P_ZB, "controller.Zb", 0.0, 1e4, "", "weight bound Zb (6.25)")
-        add(array_flag(p, _P_ROB, "controller.robust", "robust term (6.25) on"))
-        add(array_flag(p, _P_TWO, "controller.two_sided", "two-sided jump nodes"))
-        add(
-            array_flag(
-                p, _P_LEFT, "controller.left_continuous", "left-continuous jump basis (Corollary 2)"
-            )
-        )
-        add(
-            Parameter(
-                "controller.jump_nodes",
-                "int",
-                lambda: int(p[_P_NJUMP]),
-                self._set_jump_nodes,
-                0,
-                MAX_JUMP_NODES,
-                "",
-                "jump nodes per joint (k = 0 .. n-1); 0 is the standard NN",
-            )
-        )
-        add(
-            Parameter(
-                "controller.jump_basis",
-                "choice",
-                lambda: _name_of(BASIS_IDS, p[_P_BASIS]),
-                lambda v: p.__setitem__(_P_BASIS, BASIS_IDS[v]),
-                choices=tuple(BASIS_IDS),
-                doc="jump basis (4.8), (4.22), (4.46), (4.47)",
-            )
-        )
-        add(
-            Parameter(
-                "controller.hidden",
-                "int",
-                lambda: self._hidden,
-                self._set_hidden,
-                1,
-                100,
-                "",
-                "sigmoid hidden units L (re-initialises V1, W1)",
-            )
-        )
-        add(array_flag(p, _P_KIND, "controller.nn", "network on (off = PD only)"))
-        add(
-            Parameter(
-                "friction.model",
-                "choice",
-                lambda: _name_of(MODEL_IDS, p[_P_FMODEL]),
-                lambda v: p.__setitem__(_P_FMODEL, MODEL_IDS[v]),
-                choices=tuple(MODEL_IDS),
-                doc="friction model (3.1) or Fig. 3.1",
-            )
-        )
-        units = {
-            "alpha0": "N m",
-            "alpha1": "N m",
-            "alpha2": "N m",
-            "beta1": "s/rad",
-            "beta2": "s/rad",
-        }
-        flat_friction = self._fric.reshape(-1)  # a view: writes reach the kernel's array
+        kernel = [p for p in LAYOUT.offset if TABLE[p].applies_to(self.kind)]
+        self.bind_slots(LAYOUT, self._p, kernel,
+                        setters={"controller.jump_nodes": self._set_jump_nodes,
+                                 "controller.fast_bias": self._set_fast_bias})  # fmt: skip
+        if self.kind == "nn":
+            self.bind("controller.hidden", lambda: self._hidden, self._set_hidden)
+        flat = self._fric.reshape(-1)  # a view: writes reach the kernel's array
         for j in range(2):
             for c, name in enumerate(PARAMETER_NAMES):
-                add(array_float(flat_friction, j * len(PARAMETER_NAMES) + c,
-                                f"friction.joint{j + 1}.{name}", 0.0, 1e3, units[name],
-                                f"{name} of joint {j + 1} (3.1)"))  # fmt: skip
-        for name, idx, lo, hi, unit in (
-            ("m1", 2, 0.01, 100.0, "kg"),
-            ("m2", 3, 0.01, 100.0, "kg"),
-            ("g", 4, 0.0, 30.0, "m/s^2"),
-        ):
-            add(array_float(self._plant_arr, idx, f"plant.{name}", lo, hi, unit,
-                            f"true plant {name} (the controller never sees it)"))  # fmt: skip
+                self.bind_slot(f"friction.joint{j + 1}.{name}", flat, j * len(PARAMETER_NAMES) + c)
+        for name, idx in (("m1", 2), ("m2", 3), ("g", 4)):
+            self.bind_slot(f"plant.{name}", self._plant_arr, idx)
         for fname in ("amplitude", "omega", "phase", "offset", "initial"):
             if hasattr(self.reference, fname):
-                add(attribute_parameter(self.reference, fname, f"reference.{fname}", "vector",
-                                        -100.0, 100.0, "", f"reference {fname}", 2))  # fmt: skip
+                self._add_parameter(attribute_parameter(
+                    self.reference, fname, f"reference.{fname}", "vector", -100.0, 100.0, "",
+                    f"reference {fname}", 2))  # fmt: skip
 
     def _set_jump_nodes(self, n: int) -> None:
         old = int(self._p[_P_NJUMP])
         self._p[_P_NJUMP] = n
         if n < old:  # drop the weights of removed nodes so they restart from 0 (W2(0) = 0)
-            from sim.approximators.jump_basis import jump_slot
-
             for j in range(2):
                 for side in range(2):
                     for k in range(n, old):
                         self.W2[jump_slot(j, side, k), :] = 0.0
-            if n == 0:
-                self.W2[:] = 0.0
+
+    def _set_fast_bias(self, on: bool) -> None:
+        self._p[_P_BIAS] = float(on)
+        if not on:  # the bias weight restarts from 0 when switched back on
+            self.W2[0, :] = 0.0
 
     def _set_hidden(self, n: int) -> None:
         self._hidden = n
-        self._init_weights_hidden_only()
-
-    def _init_weights_hidden_only(self) -> None:
         w2 = self.W2.copy()
         self._init_weights()
         self.W2 = w2
@@ -531,13 +464,9 @@ class ArmFrictionSimulation(Simulation):
         return poses
 
 
-def _name_of(table: dict[str, int], value: float) -> str:
-    return next(k for k, v in table.items() if v == int(value))
-
-
 # The arm moves in the x-y plane with y up (pinocchio model); the viewer is z-up, so the
 # world frame of the 3D view is rotated +90 deg about x: (x, y, z) -> (x, -z, y).
-_VIEW = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+_VIEW = Y_TO_Z
 _BASE_HEIGHT = 2.3  # [m] the shoulder sits above the floor so that the arm never hits it
 
 
@@ -553,16 +482,10 @@ def _arm_bodies(p: TwoLinkArmParams) -> list[Body]:
     ]
 
 
-def _translate(x: float, y: float = 0.0, z: float = 0.0) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
-
-
 # meshcat cylinders lie along their local y axis; joint axes are the model's z axis.
-_CYL_ALONG_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
-_WORLD = _translate(0.0, 0.0, _BASE_HEIGHT) @ _VIEW
-_PEDESTAL = _translate(0.0, 0.25, _BASE_HEIGHT / 2)
+_CYL_ALONG_Z = Y_TO_Z
+_WORLD = translation(0.0, 0.0, _BASE_HEIGHT) @ _VIEW
+_PEDESTAL = translation(0.0, 0.25, _BASE_HEIGHT / 2)
 
 
 def _arm_offsets(p: TwoLinkArmParams) -> np.ndarray:
@@ -570,11 +493,11 @@ def _arm_offsets(p: TwoLinkArmParams) -> np.ndarray:
     their joint (the order body_poses stacks the joint frames in)."""
     return np.stack(
         (
-            _translate(p.a1 / 2),
-            _translate(p.a2 / 2),
+            translation(p.a1 / 2),
+            translation(p.a2 / 2),
             _CYL_ALONG_Z,
             _CYL_ALONG_Z,
-            _translate(p.a1),
-            _translate(p.a2),
+            translation(p.a1),
+            translation(p.a2),
         )
     )

@@ -8,6 +8,8 @@ solve_ivp (friction sgn -> tanh(v/eps), SPEC 0), which cannot integrate the set-
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from sim.approximators.jump_basis import BASIS_IDS, jump_layer_size, jump_slot
@@ -39,11 +41,19 @@ def _terms(p, q, v):
     return M, Vm, G
 
 
-def _phi(qdot, n_jump):
+def _config(sim: ArmFrictionSimulation) -> SimpleNamespace:
+    """The controller settings of ``sim`` as attributes (its current values)."""
+    v = {p.split(".")[-1]: sim.get(p) for p in sim.parameters() if p.startswith("controller.")}
+    return SimpleNamespace(kind=sim.kind, lam=v["Lambda"], kv=v["Kv"], **{
+        k: v.get(k, sim.values[f"controller.{k}"]) for k in (
+            "S", "T", "E", "k", "jump_nodes", "fast_bias", "jump_basis", "two_sided", "robust")})
+
+
+def _phi(qdot, n_jump, bias):
     phi = np.zeros(jump_layer_size(2))
+    phi[0] = 1.0 if bias else 0.0
     if n_jump == 0:
         return phi
-    phi[0] = 1.0
     for j in range(2):
         for k in range(n_jump):
             phi[jump_slot(j, 0, k)] = 0.0 if qdot[j] < 0 else (1 - np.exp(-qdot[j])) ** k
@@ -55,7 +65,7 @@ def _nn(c, x_bar, qdot, r, V1, W1, W2):
     s = 1.0 / (1.0 + np.exp(-z))
     s_bar = np.concatenate([[1.0], s])
     ds = s * (1 - s)
-    phi = _phi(qdot, c.jump_nodes)
+    phi = _phi(qdot, c.jump_nodes, c.fast_bias)
     f_hat = W1.T @ s_bar + W2.T @ phi
     rn = np.linalg.norm(r)
     sp_Vx = np.concatenate([[0.0], ds * z])  # sigma' V1^T x_bar
@@ -70,10 +80,10 @@ def run_numpy_loop(sim: ArmFrictionSimulation, duration: float) -> np.ndarray:
 
     Supports the default options (sigmoid_jump, one-sided, right-continuous, no robust term).
     """
-    c, dt = sim.controller, sim.dt
+    c, dt = _config(sim), sim.dt
     assert c.jump_basis == "sigmoid_jump" and not c.two_sided and not c.robust
     p = sim.plant.as_array()
-    fric, model = sim.friction.params, MODEL_IDS[sim.friction.model]
+    fric, model = sim._fric.copy(), MODEL_IDS[sim.get("friction.model")]
     q, v = sim.q.copy(), sim.qdot.copy()
     V1, W1, W2 = sim.V1.copy(), sim.W1.copy(), sim.W2.copy()
     status = np.zeros(2, dtype=np.int64)
@@ -105,9 +115,9 @@ def run_numpy_loop(sim: ArmFrictionSimulation, duration: float) -> np.ndarray:
 
 def smoothed_rhs(sim: ArmFrictionSimulation, eps: float):
     """f(t, y) for solve_ivp: y = [q, qdot, W1, V1, W2] flattened, friction tanh(v/eps)."""
-    c = sim.controller
+    c = _config(sim)
     p = sim.plant.as_array()
-    fric, model = sim.friction.params, MODEL_IDS[sim.friction.model]
+    fric, model = sim._fric.copy(), MODEL_IDS[sim.get("friction.model")]
     L = sim.V1.shape[1]
     n1, nw1, nw2 = 11 * L, (L + 1) * 2, jump_layer_size(2) * 2
     assert BASIS_IDS[c.jump_basis] == BASIS_IDS["sigmoid_jump"]

@@ -45,7 +45,7 @@ def test_jump_layer_equals_the_basis_slot_by_slot(kind, two_sided, left):
     kid = BASIS_IDS[kind]
     for qdot in ([0.3, -1.2], [0.0, 2.5], [-0.0, 1e-9]):
         phi = np.zeros(jump_layer_size(2))
-        jump_layer(np.array(qdot), 4, two_sided, kid, left, phi)
+        jump_layer(np.array(qdot), 4, True, two_sided, kid, left, phi)
         assert phi[0] == 1.0
         for j in range(2):
             for k in range(MAX_JUMP_NODES):

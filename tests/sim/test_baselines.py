@@ -4,14 +4,15 @@ import numpy as np
 import pytest
 
 from sim.simulate import run
-from sim.systems.arm_friction import ArmFrictionSimulation, ControllerConfig
+from sim.systems.arm_friction import ArmFrictionSimulation
 from sim.systems.arm_friction_numpy import run_numpy_loop
 
 
 @pytest.mark.parametrize("kind,nodes", [("pd", 0), ("nn", 0), ("nn", 3)])
 def test_compiled_kernel_matches_numpy_loop(kind, nodes):
     def make():
-        return ArmFrictionSimulation(kind, controller=ControllerConfig(kind=kind, jump_nodes=nodes))
+        values = {"controller.jump_nodes": nodes, "controller.fast_bias": nodes > 0}
+        return ArmFrictionSimulation(kind, controller=kind, values=values if kind == "nn" else {})
 
     q_fast = run(make(), 1.5).signals["q"]
     q_ref = run_numpy_loop(make(), 1.5)

@@ -6,7 +6,7 @@ import pytest
 from server.experiment import build_simulations, run_headless, summarize
 from server.lesson import load_lesson
 from sim.simulate import ParameterError, run
-from sim.systems.arm_friction import ArmFrictionSimulation, ControllerConfig
+from sim.systems.arm_friction import ArmFrictionSimulation
 
 SEEDS = range(10)
 
@@ -79,6 +79,7 @@ def test_parameter_changes_between_steps_take_effect():
     sim.step(500)
     ref.step(500)
     sim.set("controller.jump_nodes", 0)
+    sim.set("controller.fast_bias", False)  # with no nodes: the standard NN
     sim.set("friction.joint2.alpha0", 5.0)
     sim.set("controller.S", 50)
     a, b = sim.step(200), ref.step(200)
@@ -86,7 +87,20 @@ def test_parameter_changes_between_steps_take_effect():
     assert not np.allclose(a[:, 1:3], b[:, 1:3]), "changes must alter the trajectory"
     assert sim.get("controller.jump_nodes") == 0
     assert sim.get("friction.joint2.alpha0") == 5.0
-    assert np.all(a[:, sim.signals["norm_W2"].start] == 0.0), "W2 is cleared with 0 nodes"
+    assert np.all(a[:, sim.signals["norm_W2"].start] == 0.0), "W2 is cleared without nodes and bias"
+
+
+def test_fast_bias_without_jump_nodes_is_its_own_switch():
+    """jump_nodes = 0 keeps the fast layer's bias row (it still learns, at rate E);
+    fast_bias = false removes it: the two parts of the augmentation are separable."""
+    bias_only = ArmFrictionSimulation("nn", values={"controller.jump_nodes": 0})
+    standard = ArmFrictionSimulation(
+        "nn", values={"controller.jump_nodes": 0, "controller.fast_bias": False}
+    )
+    a, b = bias_only.step(1000), standard.step(1000)
+    w2 = bias_only.signals["norm_W2"].start
+    assert a[-1, w2] > 0.1 and np.all(b[:, w2] == 0.0)
+    assert not np.allclose(a[:, 1:3], b[:, 1:3])
 
 
 def test_bad_parameter_values_are_refused_with_the_path():
@@ -104,7 +118,9 @@ def test_bad_parameter_values_are_refused_with_the_path():
 
 
 def test_divergence_is_detected_and_explained():
-    sim = ArmFrictionSimulation("nn", controller=ControllerConfig(S=1e5, T=1e5, E=1e5))
+    sim = ArmFrictionSimulation(
+        "nn", values={"controller.S": 1e5, "controller.T": 1e5, "controller.E": 1e5}
+    )
     res = run(sim, 10.0)
     assert res.diverged is not None, "a learning rate of 1e5 should blow up"
     assert "lower" in res.diverged.advice

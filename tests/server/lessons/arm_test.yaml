@@ -11,7 +11,7 @@ experiment:
   reference: {kind: sinusoid, amplitude: [1.0, 1.0]}
   controllers:
     augmented_nn: {kind: nn, jump_nodes: 3, k: 0.0}
-    standard_nn: {kind: nn, jump_nodes: 0, k: 0.0}
+    standard_nn: {kind: nn, jump_nodes: 0, fast_bias: false, k: 0.0}
     pd: {kind: pd}
   dt: 0.001
   duration: 2
