@@ -18,6 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from sim.linalg import Y_TO_Z, translation
+from sim.simulate import Body
+
 
 @dataclass(frozen=True)
 class TwoLinkArmParams:
@@ -111,3 +114,50 @@ def build_model(params: TwoLinkArmParams):
         )
     )
     return model
+
+
+# -- 3D view -----------------------------------------------------------------------------
+# The arm moves in the x-y plane with y up (pinocchio model); the viewer is z-up, so the
+# world frame of the 3D view is rotated +90 deg about x: (x, y, z) -> (x, -z, y).
+_BASE_HEIGHT = 2.3  # [m] the shoulder sits above the floor so that the arm never hits it
+_WORLD = translation(0.0, 0.0, _BASE_HEIGHT) @ Y_TO_Z
+_PEDESTAL = translation(0.0, 0.25, _BASE_HEIGHT / 2)
+# meshcat cylinders lie along their local y axis; joint axes are the model's z axis.
+_CYL_ALONG_Z = Y_TO_Z
+
+
+def arm_bodies(p: TwoLinkArmParams) -> list[Body]:
+    """Pedestal, two links, two joint drums and the two point masses (the tip leaves a trail)."""
+    return [
+        Body("pedestal", "box", (0.3, 0.3, _BASE_HEIGHT), 0x555B66),
+        Body("link1", "box", (p.a1, 0.08, 0.08), 0x3B82F6),
+        Body("link2", "box", (p.a2, 0.07, 0.07), 0xF59E0B),
+        Body("joint1", "cylinder", (0.09, 0.14), 0x1F2937),
+        Body("joint2", "cylinder", (0.08, 0.13), 0x1F2937),
+        Body("mass1", "sphere", (0.11,), 0x1E40AF),
+        Body("mass2", "sphere", (0.10,), 0xB45309, trail=True),
+    ]
+
+
+class ArmView:
+    """World poses of ``arm_bodies`` from the joint angles, by pinocchio's kinematics."""
+
+    def __init__(self, p: TwoLinkArmParams) -> None:
+        self.model = build_model(p)
+        self.data = self.model.createData()
+        # link1, link2, joint1, joint2, mass1, mass2 in the frame of their joint.
+        self.offsets = np.stack((translation(p.a1 / 2), translation(p.a2 / 2), _CYL_ALONG_Z,
+                                 _CYL_ALONG_Z, translation(p.a1), translation(p.a2)))  # fmt: skip
+
+    def poses(self, q: np.ndarray) -> np.ndarray:
+        """(7, 4, 4) world transforms for q : (2,) [rad]."""
+        import pinocchio as pin
+
+        pin.forwardKinematics(self.model, self.data, q)
+        o1 = self.data.oMi[1].homogeneous
+        o2 = self.data.oMi[2].homogeneous
+        poses = np.empty((7, 4, 4))
+        poses[0] = _PEDESTAL
+        # Bodies 1..6 alternate between the frames of joint 1 and joint 2.
+        poses[1:] = _WORLD @ (np.stack((o1, o2, o1, o2, o1, o2)) @ self.offsets)
+        return poses

@@ -29,16 +29,22 @@ from sim.approximators.jump_basis import BASIS_IDS, MAX_JUMP_NODES, jump_layer_s
 from sim.controllers.filtered_error import filtered_error
 from sim.controllers.nn_friction import nn_control, nn_input
 from sim.friction import MODEL_IDS, PARAMETER_NAMES, friction_magnitude, set_valued_velocity_update
-from sim.linalg import Y_TO_Z, frobenius, translation
+from sim.linalg import frobenius
 from sim.parameters import Spec, Table, VectorLayout
-from sim.plants.two_link_arm import TwoLinkArmParams, coriolis_matrix, gravity, mass_matrix
+from sim.plants.two_link_arm import (
+    ArmView,
+    TwoLinkArmParams,
+    arm_bodies,
+    coriolis_matrix,
+    gravity,
+    mass_matrix,
+)
 from sim.references import Disturbance, NoDisturbance, Reference, Step
 from sim.simulate import (
     NONFINITE,
     OK,
     TOO_FAST,
     WEIGHTS,
-    Body,
     Explanation,
     ParameterError,
     Simulation,
@@ -354,8 +360,8 @@ class ArmFrictionSimulation(Simulation):
         self._hidden = int(v["controller.hidden"])
         self._define_signals(SIGNALS)
         self._register_parameters()
-        self._model: Any = None  # pinocchio model, built on first use (poses)
-        self.bodies = _arm_bodies(self.plant)
+        self._view: ArmView | None = None
+        self.bodies = arm_bodies(self.plant)
         self._restart()
 
     # -- state ----------------------------------------------------------------------
@@ -446,58 +452,6 @@ class ArmFrictionSimulation(Simulation):
 
     # -- 3D -------------------------------------------------------------------------
     def body_poses(self) -> np.ndarray:
-        import pinocchio as pin
-
-        if self._model is None:
-            from sim.plants.two_link_arm import build_model
-
-            self._model = build_model(self.plant)
-            self._data = self._model.createData()
-            self._offsets = _arm_offsets(self.plant)
-        pin.forwardKinematics(self._model, self._data, self.q)
-        o1 = self._data.oMi[1].homogeneous
-        o2 = self._data.oMi[2].homogeneous
-        poses = np.empty((len(self.bodies), 4, 4))
-        poses[0] = _PEDESTAL
-        # Bodies 1..6 alternate between the frames of joint 1 and joint 2.
-        poses[1:] = _WORLD @ (np.stack((o1, o2, o1, o2, o1, o2)) @ self._offsets)
-        return poses
-
-
-# The arm moves in the x-y plane with y up (pinocchio model); the viewer is z-up, so the
-# world frame of the 3D view is rotated +90 deg about x: (x, y, z) -> (x, -z, y).
-_VIEW = Y_TO_Z
-_BASE_HEIGHT = 2.3  # [m] the shoulder sits above the floor so that the arm never hits it
-
-
-def _arm_bodies(p: TwoLinkArmParams) -> list[Body]:
-    return [
-        Body("pedestal", "box", (0.3, 0.3, _BASE_HEIGHT), 0x555B66),
-        Body("link1", "box", (p.a1, 0.08, 0.08), 0x3B82F6),
-        Body("link2", "box", (p.a2, 0.07, 0.07), 0xF59E0B),
-        Body("joint1", "cylinder", (0.09, 0.14), 0x1F2937),
-        Body("joint2", "cylinder", (0.08, 0.13), 0x1F2937),
-        Body("mass1", "sphere", (0.11,), 0x1E40AF),
-        Body("mass2", "sphere", (0.10,), 0xB45309, trail=True),
-    ]
-
-
-# meshcat cylinders lie along their local y axis; joint axes are the model's z axis.
-_CYL_ALONG_Z = Y_TO_Z
-_WORLD = translation(0.0, 0.0, _BASE_HEIGHT) @ _VIEW
-_PEDESTAL = translation(0.0, 0.25, _BASE_HEIGHT / 2)
-
-
-def _arm_offsets(p: TwoLinkArmParams) -> np.ndarray:
-    """(6, 4, 4) placements of link1, link2, joint1, joint2, mass1, mass2 in the frame of
-    their joint (the order body_poses stacks the joint frames in)."""
-    return np.stack(
-        (
-            translation(p.a1 / 2),
-            translation(p.a2 / 2),
-            _CYL_ALONG_Z,
-            _CYL_ALONG_Z,
-            translation(p.a1),
-            translation(p.a2),
-        )
-    )
+        if self._view is None:  # pinocchio model, built on first use
+            self._view = ArmView(self.plant)
+        return self._view.poses(self.q)
