@@ -5,6 +5,9 @@ the compiled loop receives arrays and any new trajectory is a small class here:
 
     ref.evaluate(t) -> (q_d, qdot_d, qddot_d), each (T, n),   t : (T,) [s]
 
+Joint-space references are here; each robot's own paths, schedules and forces are modules
+of this package (`sim/references/<topic>.py`).
+
 Disturbances have the same shape: ``dist.evaluate(t) -> (T, n)`` generalised forces.
 Both are plain dataclasses whose fields are live-settable parameters.
 """
