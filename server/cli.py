@@ -3,6 +3,7 @@
 adaptlab serve [--host H] [--port P] [--lessons DIR]   the lab on http://127.0.0.1:8000
 adaptlab run LESSON.yaml [--controller NAME ...] [--set key.path=value ...]
              [--duration S] [--out FILE.csv|FILE.json]   headless, JSON summary per run
+                                                        (CSV layout: server/headless.py)
 adaptlab check [PATH ...]                               validate lessons (exit 1 on error)
 adaptlab approx                                         paper 000 Sec. 5.3 as JSON
 adaptlab schema                                         regenerate lessons/lesson.schema.json
@@ -12,7 +13,6 @@ adaptlab studio LESSON.yaml [--port 8080]               instructor's studio (vis
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
@@ -80,7 +80,7 @@ def _serve(args) -> int:
 
 
 def _run(args) -> int:
-    from server.experiment import run_headless, summarize
+    from server.headless import run_headless, summarize, write_signals
     from server.lesson import LessonError, load_lesson
 
     try:
@@ -107,30 +107,6 @@ def _run(args) -> int:
     if args.out:
         write_signals(results, args.out)
     return 0 if all(r.diverged is None for r in results.values()) else 2
-
-
-def write_signals(results, out: Path) -> None:
-    """Every signal of every run: JSON {run: {signal: (T, w) lists}} or a wide CSV with
-    columns run.signal[i] (rows are time steps; runs that stopped early leave blanks)."""
-    if out.suffix == ".json":
-        payload = {
-            name: {"units": r.units, **{k: v.tolist() for k, v in r.signals.items()}}
-            for name, r in results.items()
-        }
-        out.write_text(json.dumps(payload))
-        return
-    header, columns = [], []
-    for name, r in results.items():
-        for sig, arr in r.signals.items():
-            for i in range(arr.shape[1]):
-                header.append(f"{name}.{sig}" + (f"[{i}]" if arr.shape[1] > 1 else ""))
-                columns.append(arr[:, i])
-    n = max((len(c) for c in columns), default=0)
-    with out.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for k in range(n):
-            w.writerow([repr(float(c[k])) if k < len(c) else "" for c in columns])
 
 
 def _check(args) -> int:

@@ -1,4 +1,4 @@
-"""From a validated lesson experiment to ``sim`` objects, and headless runs.
+"""From a validated lesson experiment to ``sim`` objects (headless runs: server/headless.py).
 
 ``build_simulations`` is the one place where lesson keys meet simulation classes, so a
 new paper adds a branch here and a model in server/lesson.py.
@@ -6,11 +6,9 @@ new paper adds a branch here and a model in server/lesson.py.
 
 from __future__ import annotations
 
-import numpy as np
-
 from server.experiments import SYSTEMS
 from server.lesson import Lesson, LessonIssue, line_finder
-from sim.simulate import Result, Simulation, run
+from sim.simulate import Simulation
 
 
 def build_simulations(experiment, names: list[str] | None = None) -> dict[str, Simulation]:
@@ -73,39 +71,3 @@ def check_against_simulations(lesson: Lesson, file: str) -> list[LessonIssue]:
                 issue(("plots", i, "runs", k), f"plots.{plot.id}.runs",
                       f"{run_name!r} is not a controller")
     return issues  # fmt: skip
-
-
-def run_headless(
-    experiment, names: list[str] | None = None, duration: float | None = None
-) -> dict[str, Result]:
-    """Batch-run every (or the named) controller for ``duration`` s (default the lesson's)."""
-    sims = build_simulations(experiment, names)
-    T = experiment.duration if duration is None else duration
-    return {n: run(s, T) for n, s in sims.items()}
-
-
-def summarize(result: Result, tail: float = 2.0) -> dict:
-    """The JSON summary of one run: RMS error over the run and the last ``tail`` s,
-    final error and peak |tau|, per joint."""
-    e = result.signals["e"]
-    tau = result.signals["tau"]
-    dt = float(result.t[1] - result.t[0]) if len(result.t) > 1 else 0.0
-    n_tail = max(1, int(round(tail / dt))) if dt > 0 else len(e)
-    out = {
-        "controller": result.name,
-        "duration_s": float(result.t[-1] + dt) if len(result.t) else 0.0,
-        "rms_error": np.sqrt(np.mean(e**2, axis=0)).tolist() if len(e) else [],
-        f"rms_error_last_{tail:g}s": np.sqrt(np.mean(e[-n_tail:] ** 2, axis=0)).tolist()
-        if len(e)
-        else [],
-        "final_error": e[-1].tolist() if len(e) else [],
-        "max_abs_tau": np.max(np.abs(tau), axis=0).tolist() if len(tau) else [],
-        "diverged": None
-        if result.diverged is None
-        else {
-            "t": result.diverged.t,
-            "message": result.diverged.message,
-            "advice": result.diverged.advice,
-        },
-    }
-    return out

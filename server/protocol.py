@@ -2,9 +2,13 @@
 
 Incoming text is parsed into small frozen dataclasses; anything else raises
 :class:`ProtocolError`, which the session turns into one ``error`` message for that
-browser only. Outgoing messages go through :func:`encode`, which refuses to put a
-non-finite number on the wire: orjson would silently write ``NaN`` as ``null``, and a
-plot fed ``null`` draws a gap where the student should see a divergence report.
+browser only. Outgoing messages are declared here as TypedDicts (``hello``, ``scene``,
+``frame``, ``ack``, ``error``, ``diverged``: :data:`ServerMessage`). They are plain dicts
+at run time, so the outbox can merge frames in place and orjson writes their numpy arrays
+directly; key order is the order written on the wire. They leave through one function,
+:func:`encode`, which refuses to put a non-finite number on the wire: orjson would
+silently write ``NaN`` as ``null``, and a plot fed ``null`` draws a gap where the student
+should see a divergence report.
 """
 
 from __future__ import annotations
@@ -13,8 +17,9 @@ import json
 import math
 import time
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Final, Literal
+from typing import Any, Final, Literal, TypedDict
 
 import numpy as np
 import orjson
@@ -34,9 +39,120 @@ ErrorCode = Literal[
     "unknown_lesson",  # /ws/{id} with no such lesson
     "broken_lesson",  # the lesson file does not load
     "server_full",  # Settings.max_sessions reached
+    "internal",  # the server failed while stepping the session (a bug); it is paused
 ]
 
 ORJSON_OPTIONS: Final = orjson.OPT_SERIALIZE_NUMPY
+
+
+# ---------------------------------------------------------------------------------------
+# Server to browser
+# ---------------------------------------------------------------------------------------
+
+PlaybackState = Literal["playing", "paused"]
+
+
+class LessonDescription(TypedDict):
+    """``hello.lesson``: what the page renders. ``steps`` and ``plots`` are the lesson's
+    models as JSON; each control is its model as JSON plus its current ``value``."""
+
+    id: str
+    title: str
+    summary: str
+    steps: list[dict[str, Any]]
+    controls: list[dict[str, Any]]
+    plots: list[dict[str, Any]]
+
+
+class RunDescription(TypedDict):
+    """``hello.runs[i]``: one run of the comparison; the first is solid, the others ghosts."""
+
+    name: str
+    label: str
+    color: str
+    ghost: bool
+
+
+class SignalDescription(TypedDict):
+    """``hello.signals[name]``: the column layout of a signal and the runs that have it."""
+
+    width: int
+    unit: str
+    labels: list[str]
+    runs: list[str]
+
+
+class HelloMessage(TypedDict):
+    """Sent once, first."""
+
+    type: Literal["hello"]
+    session: str
+    lesson: LessonDescription
+    runs: list[RunDescription]
+    signals: dict[str, SignalDescription]
+    dt: float
+    frame_hz: float
+    plot_hz: float
+    state: PlaybackState
+    speed: float
+
+
+class SceneMessage(TypedDict):
+    """The meshcat viewer commands of the 3D scene and its trails; after hello and reset."""
+
+    type: Literal["scene"]
+    commands: list[dict[str, Any]]
+    trails: list[dict[str, Any]]
+
+
+Samples = dict[str, Any]
+"""``frame.samples``: ``"t"`` -> (n,) array [s]; each run name -> {signal: (width, n)
+array}. Heterogeneous values, hence ``Any``; :mod:`server.outbox` merges them."""
+
+
+class FrameMessage(TypedDict):
+    """Poses now and the plot samples new since the last frame."""
+
+    type: Literal["frame"]
+    seq: int
+    t: float
+    state: PlaybackState
+    speed: float
+    poses: dict[str, np.ndarray]  # meshcat path -> 16 floats, column-major
+    samples: Samples
+
+
+class AckMessage(TypedDict):
+    """A control change was applied: the control's value now, at simulated time ``t``."""
+
+    type: Literal["ack"]
+    id: str
+    value: Any
+    t: float
+
+
+class ErrorMessage(TypedDict):
+    """A refused message (nothing else happened), or a session that stopped."""
+
+    type: Literal["error"]
+    code: ErrorCode
+    message: str
+    where: str
+
+
+class DivergedMessage(TypedDict):
+    """A run diverged at ``t``; the session is paused until reset."""
+
+    type: Literal["diverged"]
+    run: str
+    t: float
+    message: str
+    advice: str
+
+
+ServerMessage = (
+    HelloMessage | SceneMessage | FrameMessage | AckMessage | ErrorMessage | DivergedMessage
+)
 
 
 class ProtocolError(Exception):
@@ -52,9 +168,9 @@ class ProtocolError(Exception):
         self.message = message
         self.where = where
 
-    def to_message(self) -> dict[str, str]:
+    def to_message(self) -> ErrorMessage:
         """The ``error`` message sent to the browser."""
-        return {"type": "error", "code": self.code, "message": self.message, "where": self.where}
+        return ErrorMessage(type="error", code=self.code, message=self.message, where=self.where)
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,8 +368,15 @@ def _check_finite(value: Any, where: str) -> None:
         raise NonFiniteError(f"non-finite number at {where}")
 
 
-def encode(message: dict[str, Any]) -> bytes:
-    """JSON bytes of an outgoing message; raises NonFiniteError rather than send NaN/inf.
+def encode(message: ServerMessage) -> bytes:
+    """JSON bytes of an outgoing websocket message; raises NonFiniteError rather than
+    send NaN/inf. Every server-to-browser message goes through here."""
+    return finite_json(message, message["type"])
+
+
+def finite_json(value: Mapping[str, Any], where: str) -> bytes:
+    """JSON bytes of ``value``; raises NonFiniteError rather than write NaN/inf (used for
+    websocket messages and for the headless-run download).
 
     Arrays are written by orjson directly (C-contiguous float64 or int), which is what
     keeps a frame for 100 clients cheap. orjson writes every NaN and infinity (Python or
@@ -261,9 +384,9 @@ def encode(message: dict[str, Any]) -> bytes:
     means nothing non-finite, whatever the message held. Only a message with a ``null``
     (a legitimate None, or a non-finite number) pays for the walk over its values.
     """
-    data = orjson.dumps(message, option=ORJSON_OPTIONS)
+    data = orjson.dumps(value, option=ORJSON_OPTIONS)
     if b"null" in data:
-        _check_finite(message, str(message.get("type", "message")))
+        _check_finite(value, where)
     return data
 
 

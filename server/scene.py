@@ -26,12 +26,20 @@ GHOST_OPACITY = 0.35
 class BodyLike(Protocol):
     """``sim.simulate.Body``: shape box (lx, ly, lz) | cylinder (radius, length along y)
     | sphere (radius,) | line (polyline through ``points`` (N, 3) in the body frame);
-    sizes [m]; colour 0xRRGGBB; ``opacity`` in (0, 1] (optional)."""
+    sizes [m]; colour 0xRRGGBB; ``opacity`` in (0, 1] (optional). Read-only, as Body's
+    fields are (it is frozen)."""
 
-    name: str
-    shape: str
-    size: Sequence[float]
-    color: int
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def shape(self) -> str: ...
+
+    @property
+    def size(self) -> Sequence[float]: ...
+
+    @property
+    def color(self) -> int: ...
 
 
 def body_path(run: str, body: str) -> str:

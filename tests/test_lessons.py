@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.experiment import check_against_simulations, run_headless
+from server.experiment import check_against_simulations
+from server.headless import run_headless
 from server.lesson import LessonError, json_schema, load_lesson
 from tests.conftest import LESSONS, ROOT
 
@@ -156,7 +157,9 @@ def test_run_command_prints_a_summary_per_controller_and_writes_signals(tmp_path
         assert {"rms_error", "rms_error_last_2s", "final_error", "max_abs_tau"} <= set(r)
         assert len(r["rms_error"]) == 2
     header = out_csv.read_text().splitlines()[0].split(",")
-    assert "pd.e[0]" in header and "augmented_nn.norm_W2" in header
+    # The one CSV layout of server/headless.py (the download writes the same).
+    assert header[0] == "t [s]" and "pd.t [s]" not in header
+    assert "pd.e[0] [rad]" in header and "augmented_nn.norm_W2" in header
     assert len(out_csv.read_text().splitlines()) == 1001
     res = _cli("run", str(LESSONS / "p000_step.yaml"), "--duration", "0.5", "--out", str(out_json))
     data = json.loads(out_json.read_text())

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from server.experiment import run_headless
+from server.headless import run_headless
 from server.lesson import load_lesson
 
 HERE = Path(__file__).resolve().parent

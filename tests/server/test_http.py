@@ -175,13 +175,15 @@ def test_headless_run_csv_is_decimated_to_the_asked_rate(make_client) -> None:
     assert response.headers["content-type"].startswith("text/csv")
     rows = list(csv.reader(io.StringIO(response.text)))
     header, body = rows[0], np.array(rows[1:], dtype=float)
+    # The one CSV layout of server/headless.py: t, then <run>.<signal>[i] [unit].
     assert header[0] == "t [s]"
-    assert "e[0] [rad]" in header and "tau[1] [N m]" in header
+    assert "pd.e[0] [rad]" in header and "pd.tau[1] [N m]" in header
+    assert "pd.t [s]" not in header and "pd.norm_W1" in header
     # 1 s at 1 ms steps is 1000 rows; every 10th is kept at 100 Hz.
     assert body.shape[0] == 100
     np.testing.assert_allclose(np.diff(body[:, 0]), 0.01, atol=1e-12)
     t, signals = _reference_run("pd", 1.0)
-    np.testing.assert_array_equal(body[:, header.index("e[1] [rad]")], signals["e"][::10, 1])
+    np.testing.assert_array_equal(body[:, header.index("pd.e[1] [rad]")], signals["e"][::10, 1])
 
 
 def test_headless_run_refuses_bad_parameters(make_client) -> None:

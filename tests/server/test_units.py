@@ -11,6 +11,8 @@ import orjson
 import pytest
 from pydantic import ValidationError
 
+from server.outbox import Outbox
+from server.page import plotted_signal_names
 from server.protocol import (
     NonFiniteError,
     Pause,
@@ -24,7 +26,6 @@ from server.protocol import (
     parse_client_message,
 )
 from server.scene import GHOST_OPACITY, column_major, scene_commands
-from server.session import Outbox, plotted_signal_names
 from server.settings import Settings
 from sim.simulate import Body
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from server.experiment import build_simulations, run_headless, summarize
+from server.experiment import build_simulations
+from server.headless import run_headless, summarize
 from server.lesson import load_lesson
 from sim.simulate import ParameterError, run
 from sim.systems.arm_friction import ArmFrictionSimulation

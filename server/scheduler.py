@@ -1,0 +1,295 @@
+"""All live sessions of a server process, the one scheduler that steps them, the workers.
+
+Threading model (why it looks like this)
+----------------------------------------
+* ONE scheduler task per server process (:meth:`Hub.run`) ticks at ``frame_hz``. Each
+  tick applies the pending commands of every session, steps every playing session by
+  ``speed * elapsed / dt`` steps (elapsed capped at ``max_catchup_s``, the fraction
+  carried to the next tick) and builds its frame (:meth:`server.session.Session.service`).
+* Everything that touches a ``Simulation`` runs on the session's *worker*. By default
+  (``sim_threads = 0``) that is the event loop itself, between I/O: the compiled core
+  is fast and most of a frame's cost is Python, so a thread would only fight the loop
+  for the GIL (each hand-over can wait the 5 ms switch interval: late frames). More
+  cores are used by more processes (``Settings.workers``), sessions being independent.
+  With ``sim_threads > 0`` a session is pinned to one single-thread executor, so its
+  commands, steps and frames stay serialised without locks either way, and a control
+  change always lands *between* two ``sim.step`` calls.
+* A valid client message is answered at once, not at the next tick: the command is
+  applied, a playing session is stepped up to now, and an ack plus a frame go out.
+* If the stepping a tick asks for exceeds the worker's time budget (``tick_budget``),
+  every session on that worker is slowed by the same factor, so frames keep coming at
+  ``frame_hz`` and the simulation runs slower than real time instead of stuttering.
+* The results are handed back to the event loop and queued in each session's
+  :class:`~server.outbox.Outbox`, which merges frames a slow client has not taken yet,
+  so no socket ever holds up a tick.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import logging
+import os
+import time
+import uuid
+from collections import deque
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
+from typing import TYPE_CHECKING, Any
+
+from server.outbox import Outbox
+from server.protocol import ErrorMessage, ServerMessage
+from server.session import Session
+from server.settings import Settings
+
+if TYPE_CHECKING:
+    from server.experiments import Experiment
+    from server.lesson import Lesson
+    from sim.simulate import Simulation
+
+log = logging.getLogger("adaptlab.scheduler")
+
+BuildSimulations = Callable[["Experiment", list[str] | None], Mapping[str, "Simulation"]]
+"""``server.experiment.build_simulations``: one Simulation per named controller."""
+
+
+class InlineExecutor(Executor):
+    """Runs each job at once on the calling (event loop) thread.
+
+    The default: the compiled core holds the GIL, so a sim thread would only fight the
+    event loop for it (every hand-over waits up to the 5 ms switch interval, which showed
+    as late frames under load). One process then steps on its loop between I/O; more
+    cores are used by more server processes (Settings.workers).
+    """
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        future: Future[Any] = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            future.set_exception(exc)
+        return future
+
+
+class ServerFullError(RuntimeError):
+    """Settings.max_sessions sessions are open."""
+
+
+class Hub:
+    """Owns every session of the server and the one scheduler that steps them."""
+
+    def __init__(self, settings: Settings, build: BuildSimulations) -> None:
+        self.settings = settings
+        self._build = build
+        self.sessions: dict[str, Session] = {}
+        self.workers: list[Executor] = (
+            [
+                ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"adaptlab-sim-{i}")
+                for i in range(settings.sim_threads)
+            ]
+            if settings.sim_threads > 0
+            else [InlineExecutor()]
+        )
+        self._next_worker = itertools.cycle(range(len(self.workers)))
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._task: asyncio.Task[None] | None = None
+        self.ticks = 0
+        self.last_tick_s = 0.0  # wall time the last tick took [s]
+        self.recent_scale: deque[float] = deque(maxlen=600)  # share of real time granted
+        self.recent_ticks_s: deque[float] = deque(maxlen=600)  # busy ticks only
+        self._scale: dict[int, float] = {}  # id(worker) -> share granted in its last tick
+
+    # -- lifecycle --------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the scheduler on the running loop (idempotent)."""
+        self._loop = asyncio.get_running_loop()
+        if self.settings.autostart_scheduler and self._task is None:
+            self._task = self._loop.create_task(self.run(), name="adaptlab-scheduler")
+
+    def warm_up(self, lessons: Iterable[Lesson]) -> None:
+        """Load the compiled kernels and kinematics on every worker in the background, so
+        the first student does not wait for numba; failures only get logged."""
+        lessons = list(lessons)
+
+        def job() -> None:
+            for lesson in lessons:
+                try:
+                    for sim in self._build(lesson.experiment, None).values():
+                        sim.step(2)
+                        sim.body_poses()
+                except Exception:
+                    log.exception("warm-up of a lesson failed")
+
+        for worker in self.workers:
+            worker.submit(job)
+
+    async def stop(self) -> None:
+        """Stop the scheduler and the workers; sessions are dropped."""
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+        for session in list(self.sessions.values()):
+            self.close(session)
+        for worker in self.workers:
+            worker.shutdown(wait=False, cancel_futures=True)
+
+    async def open(self, lesson_id: str, lesson: Lesson) -> Session:
+        """Create a session for ``lesson``: builds its runs on a worker, queues hello,
+        scene and a first frame. Raises ServerFullError, or what building the runs raises."""
+        if len(self.sessions) >= self.settings.max_sessions:
+            raise ServerFullError(f"the server has {len(self.sessions)} sessions, its limit")
+        if self._loop is None:
+            self.start()
+        worker = self.workers[next(self._next_worker)]
+        names = lesson.runs
+        session_id = uuid.uuid4().hex[:12]
+
+        def create() -> tuple[Session, list[ServerMessage]]:
+            built = self._build(lesson.experiment, names)
+            # Keep the lesson's order: the first run is the solid one.
+            sims = {name: built[name] for name in names}
+            session = Session(
+                session_id=session_id,
+                lesson_id=lesson_id,
+                lesson=lesson,
+                sims=sims,
+                settings=self.settings,
+                worker=worker,
+            )
+            return session, [session.hello(), session.scene(), session.frame(None, 0)]
+
+        session, first = await asyncio.wrap_future(worker.submit(create))
+        session.outbox = Outbox(session.max_rows)
+        for message in first:
+            session.outbox.put(message)
+        self.sessions[session.id] = session
+        return session
+
+    def close(self, session: Session) -> None:
+        """Forget ``session``: its simulations are freed once the worker lets go."""
+        session.closed = True
+        session.outbox.close()
+        session.pending.clear()
+        self.sessions.pop(session.id, None)
+
+    # -- messages ---------------------------------------------------------------------------
+    def receive(self, session: Session, raw: str | bytes) -> None:
+        """A client message (event loop): error now, or queue it for the worker."""
+        error = session.receive(raw, time.monotonic())
+        if error is not None:
+            session.outbox.put(error)
+        if session.pending:
+            # Answer at once instead of at the next tick: a playing session is stepped up
+            # to now (real time is kept) and its frame, the first to show the change,
+            # leaves right after the ack. This halves the click-to-visible latency.
+            self._submit(session.worker, [session], tick=session.state == "playing", single=True)
+
+    def _deliver(self, results: list[tuple[Session, list[ServerMessage]]]) -> None:
+        for session, messages in results:
+            if session.closed:
+                continue
+            for message in messages:
+                session.outbox.put(message)
+
+    def _submit(
+        self, worker: Executor, batch: list[Session], *, tick: bool, single: bool = False
+    ) -> Future[None]:
+        loop = self._loop
+        assert loop is not None, "Hub.start() was not called"
+        budget = self.settings.tick_budget / self.settings.frame_hz
+
+        def job() -> None:
+            now = time.monotonic()
+            scale = self._scale.get(id(worker), 1.0)
+            if tick and not single:
+                # Share the worker's time budget equally: every session slows by the same
+                # factor rather than the last ones in the batch starving.
+                demand = sum(
+                    s.speed / self.settings.frame_hz / s.dt * s.cost_per_step
+                    for s in batch
+                    if s.state == "playing"
+                )
+                scale = budget / demand if demand > budget else 1.0
+                self._scale[id(worker)] = scale
+                self.recent_scale.append(scale)
+            results = []
+            for session in batch:
+                if session.closed:
+                    continue
+                try:
+                    messages = session.service(now, tick=tick, scale=scale)
+                except Exception as exc:  # a bug in one run must not stop the class
+                    log.exception("session %s failed", session.id)
+                    session.state = "paused"
+                    messages = [
+                        ErrorMessage(
+                            type="error",
+                            code="internal",
+                            message=f"the simulation stopped: {type(exc).__name__}: {exc}",
+                            where="server",
+                        )
+                    ]
+                results.append((session, messages))
+            if results:
+                loop.call_soon_threadsafe(self._deliver, results)
+
+        return worker.submit(job)
+
+    # -- scheduler --------------------------------------------------------------------------
+    async def tick(self) -> None:
+        """Step every playing session once, on its worker, and queue the frames."""
+        if self._loop is None:
+            self.start()
+        started = time.perf_counter()
+        batches: dict[int, list[Session]] = {}
+        for session in self.sessions.values():
+            batches.setdefault(id(session.worker), []).append(session)
+        futures = [
+            asyncio.wrap_future(self._submit(batch[0].worker, batch, tick=True))
+            for batch in batches.values()
+        ]
+        if futures:
+            await asyncio.gather(*futures)
+        # Let the call_soon_threadsafe deliveries run before the caller looks at outboxes.
+        await asyncio.sleep(0)
+        self.ticks += 1
+        self.last_tick_s = time.perf_counter() - started
+        if self.sessions:
+            self.recent_ticks_s.append(self.last_tick_s)
+
+    async def run(self) -> None:
+        """The scheduler: tick at ``frame_hz`` until cancelled; never bursts to catch up."""
+        period = 1.0 / self.settings.frame_hz
+        deadline = time.monotonic()
+        while True:
+            deadline += period
+            try:
+                await self.tick()
+            except Exception:
+                log.exception("scheduler tick failed")
+            delay = deadline - time.monotonic()
+            if delay < -period:
+                deadline = time.monotonic()  # fell behind: skip ticks, do not burst
+            await asyncio.sleep(max(0.0, delay))
+
+    def status(self) -> dict[str, Any]:
+        """Load figures for /api/status."""
+        return {
+            "pid": os.getpid(),
+            "sessions": len(self.sessions),
+            "playing": sum(s.state == "playing" for s in self.sessions.values()),
+            "ticks": self.ticks,
+            "last_tick_ms": 1000.0 * self.last_tick_s,
+            "busy_tick_ms_p50": 1000.0 * _quantile(self.recent_ticks_s, 0.5),
+            "busy_tick_ms_max": 1000.0 * max(self.recent_ticks_s, default=0.0),
+            "realtime_share_min": min(self.recent_scale, default=1.0),
+            "frame_hz": self.settings.frame_hz,
+        }
+
+
+def _quantile(values: Iterable[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))] if ordered else 0.0
