@@ -357,6 +357,8 @@ def coerce(p: Parameter | Spec, value: Any) -> Any:
         return arr
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{where}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{where}: value must be finite, got {value!r}")
     if p.kind == "int":
         if float(value) != int(value):
             raise ParameterError(f"{where}: expected a whole number, got {value!r}")

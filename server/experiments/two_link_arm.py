@@ -6,7 +6,7 @@ SPEC.md section 1; the simulation is sim/systems/arm_friction.py.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -58,6 +58,18 @@ class ArmFriction(TableModel):
     ] = table_field(ARM, "friction.model")
     joint1: JointFriction = Field(default_factory=lambda: _joint_default(1))
     joint2: JointFriction = Field(default_factory=lambda: _joint_default(2))
+
+    @model_validator(mode="before")
+    @classmethod
+    def _joint_defaults(cls, data: Any) -> Any:
+        """A joint's keys left out keep the paper's values for that joint."""
+        if isinstance(data, dict):
+            data = dict(data)
+            for j in (1, 2):
+                given = data.get(f"joint{j}")
+                if isinstance(given, dict):
+                    data[f"joint{j}"] = {**_joint_default(j).model_dump(), **given}
+        return data
 
 
 class PDController(TableModel):
