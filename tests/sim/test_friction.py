@@ -6,16 +6,17 @@ from scipy.optimize import minimize
 
 from sim.friction import (
     MODEL_IDS,
+    PARAMETER_NAMES,
     FrictionWorkspace,
     friction_magnitude,
     set_valued_velocity_update,
 )
 from sim.simulate import run
-from sim.systems.arm_friction import PAPER_FRICTION, ArmFrictionSimulation, ControllerConfig
+from sim.systems.arm_friction import TABLE, ArmFrictionSimulation
 
 
 def test_magnitudes_of_the_paper_model():
-    p = PAPER_FRICTION[0]
+    p = np.array([TABLE.default(f"friction.joint1.{n}") for n in PARAMETER_NAMES])
     stribeck = MODEL_IDS["stribeck"]
     assert friction_magnitude(stribeck, p, 0.0) == pytest.approx(36.1), "static = alpha0+alpha1"
     assert friction_magnitude(stribeck, p, 10.0) == pytest.approx(35.9, abs=1e-6)
@@ -64,7 +65,7 @@ def test_set_valued_update_is_the_convex_minimiser(seed):
 
 def test_pd_step_sticks_exactly():
     """Gravity (~80 N m) + 36.1 N m static friction exceed PD's 100 N m on joint 1."""
-    sim = ArmFrictionSimulation("pd", controller=ControllerConfig(kind="pd", jump_nodes=0))
+    sim = ArmFrictionSimulation("pd", controller="pd")
     res = run(sim, 10.0)
     q = res.signals["q"]
     assert np.max(np.abs(q[:, 0])) < 0.01, f"joint 1 moved {np.max(np.abs(q[:, 0])):.4f} rad"
@@ -78,7 +79,7 @@ def test_first_order_convergence_in_dt():
     """Step halving: errors of the scheme shrink roughly linearly with dt."""
     finals = {}
     for dt in (2e-3, 1e-3, 5e-4, 2.5e-4):
-        sim = ArmFrictionSimulation("nn", dt=dt, controller=ControllerConfig(jump_nodes=3))
+        sim = ArmFrictionSimulation("nn", dt=dt)
         finals[dt] = run(sim, 1.0).signals["q"][-1]
     d1 = np.linalg.norm(finals[2e-3] - finals[1e-3])
     d2 = np.linalg.norm(finals[1e-3] - finals[5e-4])
