@@ -25,19 +25,15 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from sim.controllers.annc import annc_inputs  # noqa: E402
+from sim.controllers.annc import annc_inputs, procrustes_null_basis  # noqa: E402
 from sim.plants.mobile_manipulator import build_model, s_bar, s_bar_dot_qdot  # noqa: E402
 from sim.simulate import run  # noqa: E402
-from sim.systems.mobile_manipulator import (  # noqa: E402
-    ANNCConfig,
-    MobileManipulatorSimulation,
-    procrustes_null_basis,
-)
+from sim.systems.mobile_manipulator import MobileManipulatorSimulation  # noqa: E402
 
 CASES = {
     "annc_literal": {},
-    "annc_normalised": {"inputs": "normalised", "Gamma": 1.0},
-    "network_off": {"nn": False},
+    "annc_normalised": {"controller.inputs": "normalised", "controller.Gamma": 1.0},
+    "network_off": {"controller.nn": False},
 }
 
 
@@ -46,9 +42,9 @@ def numpy_loop(sim: MobileManipulatorSimulation, duration: float) -> np.ndarray:
     model, fid = build_model(sim.plant)
     data = model.createData()
     geom = sim._model[5]
-    p = sim._p
-    kp, ki, k, lam, gamma, phi = p[0], p[1], p[2], p[3], p[4], p[5]
-    use_nn, norm = p[6] > 0.5, p[7] > 0.5
+    names = ("KP", "KI", "K", "Lambda", "Gamma", "phi_b")
+    kp, ki, k, lam, gamma, phi = (sim.get(f"controller.{n}") for n in names)
+    use_nn, norm = sim.get("controller.nn"), sim.get("controller.inputs") == "normalised"
     zeta, qdot, xal, N, int_r = (
         sim.zeta.copy(),
         sim.qdot.copy(),
@@ -111,23 +107,23 @@ def main() -> None:
     MobileManipulatorSimulation().step(1)  # load the compiled kernel from the cache
     report = {"duration_s": a.duration, "row_s": 1e-3, "compiled_wall_s": {}}
     for name, kw in CASES.items():
-        sim = MobileManipulatorSimulation(controller=ANNCConfig(**kw))
+        sim = MobileManipulatorSimulation(values=kw)
         t0 = time.perf_counter()
         res = run(sim, a.duration)
         report["compiled_wall_s"][name] = round(time.perf_counter() - t0, 3)
         assert res.diverged is None
     explicit = {"substeps": 20, "implicit_feedback": False}
-    sim = MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"]), **explicit)
+    sim = MobileManipulatorSimulation(values=CASES["annc_normalised"], **explicit)
     t0 = time.perf_counter()
     run(sim, a.duration)
     report["compiled_wall_s"]["annc_normalised_explicit_50us"] = round(time.perf_counter() - t0, 3)
     # The numpy twin is the explicit scheme at h = 50 us: compare it with that.
-    sim = MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"]), **explicit)
+    sim = MobileManipulatorSimulation(values=CASES["annc_normalised"], **explicit)
     t0 = time.perf_counter()
     e_np = numpy_loop(sim, a.numpy_duration)
     wall_np = time.perf_counter() - t0
-    e_nb = run(MobileManipulatorSimulation(controller=ANNCConfig(**CASES["annc_normalised"]),
-                                           **explicit), a.numpy_duration).signals["e"]  # fmt: skip
+    e_nb = run(MobileManipulatorSimulation(values=CASES["annc_normalised"], **explicit),
+               a.numpy_duration).signals["e"]  # fmt: skip
     scaled = wall_np * a.duration / a.numpy_duration
     report["numpy_loop"] = {
         "simulated_s": a.numpy_duration,

@@ -23,16 +23,18 @@ steps:
       The integral term alone needs $\int r = F/K_I$, which it collects at the rate
       $r \approx F/300$: a time constant of 30 s. The network learns faster: its weights
       follow $\dot{\hat w} = -\Gamma r_k\,\partial\hat h_k/\partial\hat w$, so the push's
-      effect halves within a few seconds. Switch the **network** off and on.
+      effect halves about 6 s after the push (not within a second or two: the network
+      needs a few seconds to learn it), several times faster than the integral term
+      alone. Switch the **network** off and on.
   - title: "4. Inputs matter"
     text: |
-      Switch **normalised inputs** off: the network now sees the paper's raw inputs,
+      Set **network inputs** to raw: the network now sees the paper's raw inputs,
       including the wheel angles and the platform position, which grow without bound
       and saturate every tanh. Learning stalls. Toggle **controller knows the force**
       to cancel $J^T F_{ext}$ exactly, as a force sensor would.
 experiment:
   system: mobile_manipulator
-  force: {enabled: true, magnitude: [0.0, 0.0, 1.0], t_on: 2.0}
+  force: {enabled: true, fz: 1.0, t_on: 2.0}
   controllers:
     annc: {kind: annc, inputs: normalised, Gamma: 1.0}
     pid: {kind: annc, nn: false}
@@ -59,11 +61,14 @@ controls:
     path: controller.nn
     target: annc
     widget: toggle
-  - id: normalised
-    label: Normalised inputs
-    path: controller.normalised_inputs
+  - id: inputs
+    label: Network inputs
+    path: controller.inputs
     target: annc
-    widget: toggle
+    widget: select
+    options:
+      - {value: normalised, label: "normalised (SPEC 5(d))"}
+      - {value: raw, label: "raw (the paper's 28 inputs)"}
   - id: knows
     label: Controller knows the force
     path: controller.knows_force

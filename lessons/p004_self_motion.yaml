@@ -32,9 +32,10 @@ steps:
   - title: "4. The damping of the self-motion"
     text: |
       Switch it back on and press **reset**. Change $\Lambda$: it sets how fast $x_\aleph$
-      is pulled back to 0, like the hand error. A large $K_P$ makes the loop stiffer, but
-      the smallest task-space inertia here is only 0.012 kg, so beyond a few thousand the
-      simulation (50 microsecond steps) can no longer keep up and the lab stops it.
+      is pulled back to 0, like the hand error. A large $K_P$ makes the loop stiffer. The
+      smallest task-space inertia here is only 0.012 kg: an explicit step would need
+      50 microseconds, and would still fail beyond a few thousand. The lab's step treats
+      this feedback implicitly, so even $K_P = 10000$ runs at 0.5 ms.
 experiment:
   system: mobile_manipulator
   controllers:

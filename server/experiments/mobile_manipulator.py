@@ -1,73 +1,74 @@
 """Paper 004 experiments (system: mobile_manipulator): schema and builder.
 
-SPEC.md section 5; the simulation is sim/systems/mobile_manipulator.py.  Defaults are
-the paper's [P] or the spec's assumptions [A].
+SPEC.md section 5; the simulation is sim/systems/mobile_manipulator.py, whose parameter
+table holds every default (the paper's [P] or the spec's assumptions [A]), range and
+description used below.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
 
-from server.schema_types import Finite, Name, NonNeg, Strict
-from sim.plants.mobile_manipulator import MobileManipulatorParams
-from sim.systems.mobile_manipulator import (
-    ANNCConfig,
-    EndEffectorForce,
-    HelixReference,
-    MobileManipulatorSimulation,
-)
+from server.schema_types import Finite, Name, Strict, TableModel, run_values, table_field
+from sim.systems.mobile_manipulator import TABLE, MobileManipulatorSimulation
 
+MM = TABLE
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 
 
-class ANNCController(Strict):
+class ANNCController(TableModel):
     """Task-space adaptive NN control (12) with adaptation (15) (SPEC 5(b))."""
 
+    TABLE, PREFIX = MM, "controller"
     kind: Literal["annc"]
-    hidden: int = Field(200, ge=1, le=400, description="hidden tanh units per network [P]")
-    KP: NonNeg = Field(50.0, le=1e4, description="K_P [N s/m] (times I_5) [P]")
-    KI: NonNeg = Field(10.0, le=1e4, description="K_I [N/m] [P]")
-    K: NonNeg = Field(50.0, le=1e3, description="robust gain K [N] [P]")
-    Lambda: NonNeg = Field(2.0, le=100, description="Lambda [1/s] [P]")
-    Gamma: NonNeg = Field(0.01, le=1e3, description="learning rate of (15) [P]")
-    phi_b: NonNeg = Field(0.2, le=10, description="boundary layer of sat(r/phi_b) [m/s] [A]")
-    inputs: Literal["raw", "normalised"] = Field(
-        "raw", description="raw: the paper's 28 inputs [P]; normalised: SPEC 5(d) [A]"
-    )
-    nn: bool = Field(True, description="network on; off = the PID + robust terms alone")
-    knows_force: bool = Field(False, description="controller cancels J^T F_ext (12) [A: off]")
-    self_motion_control: bool = Field(
-        True, description="control the self-motion x_aleph [P]; off: u[3:] = 0 (a what-if)"
-    )
+    hidden: int = table_field(MM, "controller.hidden")
+    KP: float = table_field(MM, "controller.KP")
+    KI: float = table_field(MM, "controller.KI")
+    K: float = table_field(MM, "controller.K")
+    Lambda: float = table_field(MM, "controller.Lambda")
+    Gamma: float = table_field(MM, "controller.Gamma")
+    phi_b: float = table_field(MM, "controller.phi_b")
+    inputs: Literal["raw", "normalised"] = table_field(MM, "controller.inputs")
+    nn: bool = table_field(MM, "controller.nn")
+    knows_force: bool = table_field(MM, "controller.knows_force")
+    self_motion_control: bool = table_field(MM, "controller.self_motion_control")
+    sampled_network: bool = table_field(MM, "controller.sampled_network")
+    w_ih_range: float = table_field(MM, "controller.w_ih_range")
+    th_h_range: float = table_field(MM, "controller.th_h_range")
 
 
-class MMPlant(Strict):
+class MMPlant(TableModel):
     """The robot of SPEC 5(a) [A] (the paper gives no parameters)."""
 
-    g: float = Field(9.81, ge=0, le=20, description="gravity [m/s^2]")
+    TABLE, PREFIX = MM, "plant"
+    g: float = table_field(MM, "plant.g")
 
 
-class HelixSpec(Strict):
+class HelixSpec(TableModel):
     """p_d = p_0 - e_0 + [a sin(w t), a (1 - cos(w t)), c t] (SPEC 5(c) [A])."""
 
+    TABLE, PREFIX = MM, "reference"
     kind: Literal["helix"] = "helix"
-    radius: float = Field(0.2, ge=0, le=0.4, description="a [m]")
-    omega: float = Field(0.2 * math.pi, ge=0, le=3, description="w [rad/s]")
-    rise: float = Field(0.02, ge=-0.1, le=0.1, description="c [m/s]")
-    initial_error: Vec3 = Field([0.0, 0.0, 0.0], description="e_0 [m] (SPEC: 2 cm option)")
+    radius: float = table_field(MM, "reference.radius")
+    omega: float = table_field(MM, "reference.omega")
+    rise: float = table_field(MM, "reference.rise")
+    initial_error: Vec3 = table_field(MM, "reference.initial_error")
 
 
-class ForceSpec(Strict):
-    """External force on the end effector [N], world frame (paper: 1 N along Z_m, t >= 2 s)."""
+class ForceSpec(TableModel):
+    """External force on the end effector [N], world frame (paper: 1 N along Z_m, t >= 2 s).
+    YAML key ``enabled``, since ``on`` reads as a boolean."""
 
-    enabled: bool = Field(True, description="the force acts (YAML: enabled, since on is a boolean)")
-    magnitude: Vec3 = Field([0.0, 0.0, 1.0], description="force [N]")
-    t_on: NonNeg = Field(2.0, description="start [s]")
-    t_off: float | None = Field(None, gt=0, description="end [s]; omitted: a persistent step")
+    TABLE, PREFIX = MM, "force"
+    enabled: bool = table_field(MM, "force.enabled")
+    fx: float = table_field(MM, "force.fx")
+    fy: float = table_field(MM, "force.fy")
+    fz: float = table_field(MM, "force.fz")
+    t_on: float = table_field(MM, "force.t_on")
+    t_off: float = table_field(MM, "force.t_off")
 
 
 class MobileManipulatorExperiment(Strict):
@@ -91,38 +92,12 @@ class MobileManipulatorExperiment(Strict):
 
 def build(x: MobileManipulatorExperiment, name: str) -> MobileManipulatorSimulation:
     """The Simulation of controller ``name`` of a paper-004 experiment."""
-    c = x.controllers[name]
-    ctrl = ANNCConfig(
-        hidden=c.hidden,
-        KP=c.KP,
-        KI=c.KI,
-        K=c.K,
-        Lambda=c.Lambda,
-        Gamma=c.Gamma,
-        phi_b=c.phi_b,
-        inputs=c.inputs,
-        nn=c.nn,
-        knows_force=c.knows_force,
-        self_motion_control=c.self_motion_control,
-    )
-    plant = MobileManipulatorParams(g=x.plant.g)
-    r, f = x.reference, x.force
+    values = {p: np.array(v) if isinstance(v, list) else v
+              for p, v in run_values(x, name, TABLE).items()}  # fmt: skip
     return MobileManipulatorSimulation(
         name=name,
-        plant=plant,
-        controller=ctrl,
-        reference=HelixReference(
-            radius=r.radius,
-            omega=r.omega,
-            rise=r.rise,
-            initial_error=np.array(r.initial_error, dtype=float),
-        ),
-        force=EndEffectorForce(
-            np.array(f.magnitude, dtype=float),
-            f.t_on,
-            math.inf if f.t_off is None else f.t_off,
-            f.enabled,
-        ),
+        controller=x.controllers[name].kind,
+        values=values,
         dt=x.dt,
         substeps=x.substeps,
         implicit_feedback=x.implicit_feedback,

@@ -37,6 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from sim.linalg import Y_TO_Z, cross, matmul, matmul_tn, solve_spd, translation
+from sim.simulate import Body
+
 # Joint types of the tree: prismatic along x/y/z (0, 1, 2), revolute about x/y/z (3, 4, 5).
 PX, PY, PZ, RX, RY, RZ = 0, 1, 2, 3, 4, 5
 N_JOINTS = 8
@@ -195,13 +198,6 @@ def forward_kinematics(placements, zeta, Rl, pl, oR, op):
 
 
 @njit(cache=True)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@njit(cache=True)
 def rnea(placements, mass, com, inertia, g, zeta, zeta_dot, zeta_ddot, Rl, pl, tau):
     """Inverse dynamics tau = H zeta_ddot + V zeta_dot + G (8,) [N, N m] of the tree.
 
@@ -309,41 +305,15 @@ def rnea(placements, mass, com, inertia, g, zeta, zeta_dot, zeta_ddot, Rl, pl, t
 def _spatial_inertia_times(m, c, Ic, mot, out):
     """out = I mot: f = m (v - c x w), n = Ic w + c x f (about the body origin)."""
     cw = np.empty(3)
-    _cross(c, mot[3:], cw)
+    cross(c, mot[3:], cw)
     for r in range(3):
         out[r] = m * (mot[r] - cw[r])
-    _cross(c, out[:3], cw)
+    cross(c, out[:3], cw)
     for r in range(3):
         s = cw[r]
         for k in range(3):
             s += Ic[r, k] * mot[3 + k]
         out[3 + r] = s
-
-
-@njit(cache=True)
-def matmul(A, B, C):
-    """C = A @ B with plain loops (tiny matrices: no BLAS call, no allocation)."""
-    n, k = A.shape
-    m = B.shape[1]
-    for i in range(n):
-        for j in range(m):
-            acc = 0.0
-            for q in range(k):
-                acc += A[i, q] * B[q, j]
-            C[i, j] = acc
-
-
-@njit(cache=True)
-def matmul_tn(A, B, C):
-    """C = A.T @ B with plain loops."""
-    k, n = A.shape
-    m = B.shape[1]
-    for i in range(n):
-        for j in range(m):
-            acc = 0.0
-            for q in range(k):
-                acc += A[q, i] * B[q, j]
-            C[i, j] = acc
 
 
 @njit(cache=True)
@@ -442,7 +412,7 @@ def ee_position_jacobian(ee_offset, oR, op, x, Jz):
         else:
             for a in range(3):
                 arm[a] = x[a] - op[j, a]
-            _cross(oR[j, :, ax].copy(), arm, col)
+            cross(oR[j, :, ax].copy(), arm, col)
             for a in range(3):
                 Jz[a, j] = col[a]
         j = PARENTS[j]
@@ -509,6 +479,42 @@ def reduced_dynamics(model, I6, zeta, qdot, S, Mr, b, Rl, pl):
         b[c] = acc
 
 
+@njit(cache=True)
+def task_jacobian(model, zeta, Rl, pl, oR, op, Jz, S, x, J):
+    """Kinematics (1), (2), (4) at zeta: joint poses (Rl, pl local; oR, op world, from
+    ``forward_kinematics``), ee position x (3,) [m], S = S_bar (8, 5) and the task Jacobian
+    J = (dx/dzeta) S_bar (3, 5); Jz (3, 8) receives dx/dzeta. ``model`` as in
+    ``reduced_dynamics``."""
+    forward_kinematics(model[0], zeta, Rl, pl, oR, op)
+    ee_position_jacobian(model[4], oR, op, x, Jz)
+    s_bar(model[5], zeta, S)
+    matmul(Jz, S, J)
+
+
+@njit(cache=True)
+def accelerations(Mr, b, tau, J, F, rhs, qdd):
+    """qddot (5,) of the reduced dynamics (3): Mr qddot = tau + J^T F_ext - b, with Mr
+    symmetric positive definite (Cholesky); rhs (5,) is workspace."""
+    for c in range(5):
+        acc = tau[c] - b[c]
+        for a in range(3):
+            acc += J[a, c] * F[a]
+        rhs[c] = acc
+    solve_spd(Mr, rhs, qdd)
+
+
+@njit(cache=True)
+def integrate(h, S, qdd, qdot, zeta):
+    """One semi-implicit Euler step (SPEC 0): qdot += h qddot, then zeta += h S_bar qdot."""
+    for c in range(5):
+        qdot[c] += h * qdd[c]
+    for a in range(N_JOINTS):
+        acc = 0.0
+        for c in range(5):
+            acc += S[a, c] * qdot[c]
+        zeta[a] += h * acc
+
+
 def dynamics_terms(params: MobileManipulatorParams, zeta, zeta_dot, zeta_ddot):
     """Python entry for tests: (H (8,8), rnea tau (8,), x (3,), Jz (3,8)) at a state."""
     placements, mass, com, inertia, ee, geom = params.as_arrays()
@@ -539,3 +545,79 @@ def dynamics_terms(params: MobileManipulatorParams, zeta, zeta_dot, zeta_ddot):
     Jz = np.empty((3, 8))
     ee_position_jacobian(ee, oR, op, x, Jz)
     return H, tau, x, Jz
+
+
+# -- 3D view -----------------------------------------------------------------------------
+_PLATFORM = (0.60, 0.30, 0.25)  # box [m]; top at the arm base (0.30 m above the axle)
+_PLATFORM_CENTER = np.array([0.10, 0.0, 0.175])
+_CASTOR = np.array([0.32, 0.0, -0.05])  # in the platform frame: touches the floor
+_WHEEL_WIDTH = 0.04
+_ARROW_LENGTH = 0.15  # [m per N] drawn length of the force arrow, capped
+_HIDDEN = translation(0.0, 0.0, -10.0)  # below the floor: hidden
+_Y_TO_Z = Y_TO_Z[:3, :3]  # meshcat cylinders lie along their local y axis; this turns y into z
+
+
+def manipulator_bodies(p: MobileManipulatorParams, path: np.ndarray) -> list[Body]:
+    """Platform, wheels (with spokes, so that they show their turning), castor, the three
+    arm modules, the end effector (with a trail), the desired point, the desired ``path``
+    (N, 3) [m] as a line and the force arrow."""
+    return [
+        Body("platform", "box", _PLATFORM, 0x64748B),
+        Body("wheel_L", "cylinder", (p.rf, _WHEEL_WIDTH), 0x1F2937),
+        Body("wheel_R", "cylinder", (p.rf, _WHEEL_WIDTH), 0x1F2937),
+        Body("spoke_L", "box", (1.8 * p.rf, 0.01, 0.03), 0xF8FAFC),
+        Body("spoke_R", "box", (1.8 * p.rf, 0.01, 0.03), 0xF8FAFC),
+        Body("castor", "sphere", (0.05,), 0x374151),
+        Body("module1", "cylinder", (0.05, p.h1), 0x3B82F6),
+        Body("link2", "box", (p.l2, 0.06, 0.06), 0xF59E0B),
+        Body("link3", "box", (p.l3, 0.05, 0.05), 0x10B981),
+        Body("ee", "sphere", (0.025,), 0xEF4444, trail=True),
+        Body("ee_desired", "sphere", (0.02,), 0x22C55E, opacity=0.5),
+        Body("helix", "line", (), 0x22C55E, points=tuple(map(tuple, path.tolist()))),
+        Body("force_arrow", "cylinder", (0.008, _ARROW_LENGTH), 0xA855F7),
+    ]
+
+
+def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    T = translation(*p)
+    T[:3, :3] = R
+    return T
+
+
+def manipulator_poses(p: MobileManipulatorParams, placements: np.ndarray, zeta: np.ndarray,
+                      x_d: np.ndarray, F: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """(13, 4, 4) world poses of ``manipulator_bodies`` at zeta (8,); x_d (3,) the desired
+    point, F (3,) [N] the force on the hand (the arrow hides when it is 0), ``shift`` (3,)
+    [m] the offset of the drawn path."""  # fmt: skip
+    oR = np.empty((N_JOINTS, 3, 3))
+    op = np.empty((N_JOINTS, 3))
+    forward_kinematics(placements, zeta, np.empty((N_JOINTS, 3, 3)), np.empty((N_JOINTS, 3)),
+                       oR, op)  # fmt: skip
+    poses = np.empty((13, 4, 4))
+    Rp, pp = oR[2], op[2]
+    poses[0] = _pose(Rp, pp + Rp @ _PLATFORM_CENTER)
+    for k, j in enumerate((3, 4)):
+        side = 1.0 if j == 3 else -1.0
+        poses[1 + k] = _pose(oR[j], op[j])
+        # the spoke sits on the outer face so that the wheel's rotation shows
+        out = np.array([0.0, side * (_WHEEL_WIDTH / 2 + 0.006), 0.0])
+        poses[3 + k] = _pose(oR[j], op[j] + oR[j] @ out)
+    poses[5] = _pose(Rp, pp + Rp @ _CASTOR)
+    poses[6] = _pose(oR[5] @ _Y_TO_Z, op[5] + oR[5] @ np.array([0.0, 0.0, p.h1 / 2]))
+    poses[7] = _pose(oR[6], op[6] + oR[6] @ np.array([p.l2 / 2, 0.0, 0.0]))
+    poses[8] = _pose(oR[7], op[7] + oR[7] @ np.array([p.l3 / 2, 0.0, 0.0]))
+    ee = op[7] + oR[7] @ p.ee_offset()
+    poses[9] = translation(*ee)
+    poses[10] = translation(*x_d)
+    poses[11] = translation(*shift)
+    f_norm = float(np.linalg.norm(F))
+    if f_norm > 0.0:
+        y = F / f_norm  # the arrow (the cylinder's y axis) points along the force
+        helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+        xa = np.cross(y, helper)
+        xa /= np.linalg.norm(xa)
+        za = np.cross(xa, y)
+        poses[12] = _pose(np.column_stack([xa, y, za]), ee + y * (_ARROW_LENGTH / 2))
+    else:
+        poses[12] = _HIDDEN
+    return poses
