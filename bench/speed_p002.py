@@ -29,17 +29,20 @@ import numpy as np  # noqa: E402
 from sim.controllers.flexible_link_control import slopes  # noqa: E402
 from sim.plants.flexible_link import FlexibleLinkParams, system_matrices  # noqa: E402
 from sim.simulate import run  # noqa: E402
-from sim.systems.flexible_link import FlexControllerConfig, FlexibleLinkSimulation  # noqa: E402
+from sim.systems.flexible_link import TABLE, FlexibleLinkSimulation  # noqa: E402
 
 
 def numpy_loop(duration: float, extra: bool = False) -> np.ndarray:
     """The PD + NN loop of sim/systems/flexible_link.py, per step in numpy; hub angle (T,)."""
-    p, c = FlexibleLinkParams(), FlexControllerConfig(kind="nn")
+    p = FlexibleLinkParams()
+    Kv, Lam, F, G, kappa, Kz, Zm, alpha = (TABLE.default(f"controller.{k}") for k in
+                                           ("Kv", "Lambda", "F", "G", "kappa", "Kz", "Zm", "alpha"))
+    KpF = TABLE.default("controller.KpF")
     M, D, K = system_matrices(p)
     Minv = np.linalg.inv(M)
     dt, sub, every = 1e-3, 2, 5
     h, Ts, L = dt / sub, dt * every, p.length
-    k_slope = slopes(c.alpha)
+    k_slope = slopes(alpha)
     W, V = np.zeros((11, 1)), np.zeros((6, 10))
     dWp, dVp = np.zeros_like(W), np.zeros_like(V)
     x = np.zeros(8)
@@ -72,20 +75,20 @@ def numpy_loop(duration: float, extra: bool = False) -> np.ndarray:
             vel = (meas - prev) / Ts
             prev = meas
             e = qd - meas[0]
-            r = (qdd - vel[0]) + c.Lambda * e
+            r = (qdd - vel[0]) + Lam * e
             xb = np.array([1.0, e, qdd - vel[0], qd, qdd, qddd])
             z, sb, ds = net(W, V, xb)
             sig_vx = np.concatenate([[0.0], ds * z])
-            dW = c.F * (sb - sig_vx)[:, None] * r - c.kappa * abs(r) * c.F * W
-            dV = c.G * np.outer(xb, ds * W[1:, 0] * r) - c.kappa * abs(r) * c.G * V
+            dW = F * (sb - sig_vx)[:, None] * r - kappa * abs(r) * F * W
+            dV = G * np.outer(xb, ds * W[1:, 0] * r) - kappa * abs(r) * G * V
             W = W + 0.5 * Ts * (dW + dWp)
             V = V + 0.5 * Ts * (dV + dVp)
             dWp, dVp = dW, dV
             _, sb, _ = net(W, V, xb)
             h_hat = float(W[:, 0] @ sb)
             z_norm = math.sqrt(np.sum(W**2) + np.sum(V**2))
-            u_bar = h_hat + c.Kv * r + c.Kz * (z_norm + c.Zm) * r
-            u = u_bar - (c.KpF[0] * meas[1] + c.KpF[1] * meas[2])
+            u_bar = h_hat + Kv * r + Kz * (z_norm + Zm) * r
+            u = u_bar - (KpF[0] * meas[1] + KpF[1] * meas[2])
         q[k] = x[0]
         for _ in range(sub):
             k1 = rhs(x, p.K_a * u)
@@ -113,9 +116,7 @@ def main() -> None:
     a = ap.parse_args()
 
     def make(kind, extra):
-        return FlexibleLinkSimulation(
-            kind, controller=FlexControllerConfig(kind=kind), extra_friction=extra
-        )
+        return FlexibleLinkSimulation(kind, controller=kind, values={"friction.extra": extra})
 
     t0 = time.perf_counter()
     run(make("nn", False), 0.01)

@@ -38,6 +38,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from sim.linalg import Y_TO_Z, rotation_z
+from sim.simulate import Body
+
 N_MODES = 3  # the simulation must contain three modes [P]; the controller sees two
 
 
@@ -221,3 +224,59 @@ def energy(x: np.ndarray, p: FlexibleLinkParams) -> float:
     """Kinetic + elastic energy [J] of state x (8,)."""
     M, _, K = system_matrices(p)
     return 0.5 * x[4:] @ M @ x[4:] + 0.5 * x[:4] @ K @ x[:4]
+
+
+# -- 3D view ---------------------------------------------------------------------------------
+N_SEGMENTS = 10  # the drawn beam: boxes along w(x, t)
+_HUB_HEIGHT = 0.3  # [m] the beam moves in a horizontal plane 0.3 m above the floor
+_HUB_RADIUS = 0.06
+
+
+def link_bodies(p: FlexibleLinkParams) -> list[Body]:
+    """Pedestal, hub, the beam's segments, the tip (with a trail) and the reference ray."""
+    seg = p.length / N_SEGMENTS
+    beam = [
+        # the 2 in side is vertical and the 1/8 in side horizontal: the beam bends in the
+        # horizontal plane; the drawn thickness is doubled so it stays visible.
+        Body(f"beam{i}", "box", (seg * 1.02, 2 * p.thickness, p.width), 0xC0C7D1)
+        for i in range(N_SEGMENTS)
+    ]
+    return [
+        Body("pedestal", "cylinder", (0.035, _HUB_HEIGHT - 0.04), 0x555B66),
+        Body("hub", "cylinder", (_HUB_RADIUS, 0.08), 0x1F2937),
+        *beam,
+        Body("tip", "sphere", (0.025,), 0xF59E0B, trail=True),
+        Body("reference", "box", (p.length, 0.004, 0.004), 0x22C55E, opacity=0.5),
+    ]
+
+
+class LinkView:
+    """World poses of ``link_bodies`` from the hub angle and the modal amplitudes."""
+
+    def __init__(self, p: FlexibleLinkParams) -> None:
+        self.length = p.length
+        self.xs = np.linspace(0.0, p.length, N_SEGMENTS + 1)
+        self.phi = mode_shapes(self.xs, p.length)  # (nodes, modes)
+
+    def poses(self, theta: float, delta: np.ndarray, q_d: float, exaggeration: float):
+        """(N_SEGMENTS + 4, 4, 4): pedestal, hub, beam segments along w(x, t) with the
+        deflection drawn ``exaggeration`` times, tip, reference ray at q_d [rad]."""
+        xs, L = self.xs, self.length
+        w = exaggeration * self.phi @ np.asarray(delta)
+        R_hub = rotation_z(theta)[:3, :3]
+        hub = np.array([0.0, 0.0, _HUB_HEIGHT])
+        poses = np.tile(np.eye(4), (4 + N_SEGMENTS, 1, 1))
+        poses[0, :3, :] = Y_TO_Z[:3, :]  # cylinders lie along y; the hub axis is z
+        poses[0, :3, 3] = (0.0, 0.0, (_HUB_HEIGHT - 0.04) / 2)
+        poses[1, :3, :3] = R_hub @ Y_TO_Z[:3, :3]
+        poses[1, :3, 3] = hub
+        for i in range(N_SEGMENTS):
+            mid = np.array([0.5 * (xs[i] + xs[i + 1]), 0.5 * (w[i] + w[i + 1]), 0.0])
+            slope = math.atan2(w[i + 1] - w[i], xs[i + 1] - xs[i])
+            poses[2 + i, :3, :3] = R_hub @ rotation_z(slope)[:3, :3]
+            poses[2 + i, :3, 3] = hub + R_hub @ mid
+        poses[2 + N_SEGMENTS, :3, 3] = hub + R_hub @ np.array([L, w[-1], 0.0])
+        R_ref = rotation_z(q_d)[:3, :3]
+        poses[3 + N_SEGMENTS, :3, :3] = R_ref
+        poses[3 + N_SEGMENTS, :3, 3] = hub + R_ref @ np.array([L / 2, 0.0, 0.045])
+        return poses

@@ -3,7 +3,8 @@ fast flexible-mode loop (Gutierrez, Lewis & Lowe 1998; SPEC.md section 3).
 
 Plant: sim/plants/flexible_link.py, eq. (1) with three assumed modes; controllers:
 sim/controllers/flexible_link_control.py, (6), (17), (33)-(35) and the PD/PID laws of
-Sec. IV-B.  One compiled kernel advances plant, controller and weights together.
+Sec. IV-B (``control_sample``).  One compiled kernel advances plant, controller and
+weights together.
 
 Timing (SPEC 3(a), 3(f)) [P]: the plant is integrated with RK4 at h = dt / substeps
 (5e-4 s by default); the controller samples every Ts = 5 ms and holds u (ZOH).  A row of
@@ -30,77 +31,133 @@ plant has three [P]; all NN weights start at zero [P], so the run has no randomn
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 from sim.controllers.flexible_link_control import (
+    CS_HHAT,
+    CS_NV,
+    CS_NW,
+    CS_R,
+    CS_U,
+    CS_UF,
     GAIN_SETS,
+    GAIN_SLOTS,
+    GAINS,
+    KINDS,
+    N_CS,
+    N_GAINS,
     N_HIDDEN,
     N_INPUTS,
-    fast_loop,
-    frobenius,
-    nn_output,
-    nn_weight_derivatives,
+    control_sample,
     slopes,
 )
-from sim.plants.flexible_link import FlexibleLinkParams, mode_shapes, rk4_step, system_matrices
+from sim.parameters import Spec, Table, VectorLayout
+from sim.plants.flexible_link import (
+    FlexibleLinkParams,
+    LinkView,
+    hub_friction,
+    link_bodies,
+    rk4_step,
+    system_matrices,
+)
 from sim.references import Reference, Sinusoid
 from sim.simulate import (
-    Body,
-    Divergence,
-    Parameter,
+    BENDING,
+    NONFINITE,
+    OK,
+    TOO_FAST,
+    WEIGHTS,
+    Explanation,
     ParameterError,
     Simulation,
-    array_flag,
-    array_float,
-    array_vector,
     attribute_parameter,
+    signal_columns,
 )
 
-KINDS = {"pd": 0, "pid": 1, "nn": 2}
+_PLANT = FlexibleLinkParams()  # the test bed's data (sim/plants/flexible_link.py)
+_SIM_GAINS = GAIN_SETS["simulation"]
+_NN, _PID = ("nn",), ("pid",)
 
+#: Every parameter of paper 002's closed loop, declared once (sim/parameters.py).
+TABLE = Table("flexible_link", [
+    Spec("plant.J_h", _PLANT.J_h, lo=0.01, hi=20.0, unit="kg m^2",
+         doc="motor + gearbox + hub inertia J_h [A] (SPEC 3(a))"),
+    Spec("plant.K_a", _PLANT.K_a, lo=0.001, hi=10.0, unit="N m/cmd",
+         doc="actuator gain: hub torque = K_a u [A] (SPEC 3(a))"),
+    Spec("plant.damping_ratio", _PLANT.damping_ratios[0], lo=0.0, hi=1.0, live=False,
+         doc="structural damping ratio zeta_i of every mode [A] (SPEC 3(a))"),
+    Spec("friction.extra", False, kind="bool",
+         doc="the paper's switchable extra friction term (Sec. IV-C), "
+             "F_e tanh(qdot/eps) + 0.5 F_e qdot [A]"),
+    Spec("friction.F_e", _PLANT.F_e, lo=0.0, hi=10.0, unit="N m",
+         doc="extra friction level F_e [A] (SPEC 3(e).5)"),
+    Spec("friction.F_c", _PLANT.F_c, lo=0.0, hi=10.0, unit="N m",
+         doc="hub Coulomb friction F_c [A] (SPEC 3(a))"),
+    Spec("friction.b_h", _PLANT.b_h, lo=0.0, hi=20.0, unit="N m s/rad",
+         doc="hub viscous friction b_h [A] (SPEC 3(a))"),
+    Spec("controller.Kv", 36.0, lo=0.0, hi=1e3, unit="cmd s/rad",
+         doc="PD gain Kv (33), 36 in Sec. IV-B"),
+    Spec("controller.Lambda", 200.0 / 36.0, lo=0.0, hi=1e3, unit="1/s",
+         doc="filtered-error gain Lambda (20), 200/36 in Sec. IV-B"),
+    Spec("controller.KpF", [-8.0, 10.0], kind="vector", width=2, lo=-1e3, hi=1e3,
+         unit="cmd/rad", doc="fast-loop gains K_pF/eps^2 of (17), [-8, 10] in Sec. IV-B"),
+    Spec("controller.KdF", [0.0, 0.0], kind="vector", width=2, lo=-1e3, hi=1e3,
+         unit="cmd s/rad", doc="fast-loop gains K_dF/eps of (17), [0, 0] in Sec. IV-B"),
+    Spec("controller.fast_loop", True, kind="bool", doc="fast flexible-mode loop u_F (17) on"),
+    Spec("controller.Ki", 100.0, lo=0.0, hi=1e4, unit="cmd/(rad s)", controllers=_PID,
+         doc="PID integral gain Ki, 100 in Sec. IV-B"),
+    Spec("controller.gains", "simulation", kind="choice", choices=tuple(GAIN_SETS),
+         controllers=_NN, live=False,
+         doc="the paper's gain set for F, G, kappa and robust when not given: simulation "
+             "(Sec. III-C: F = G = 20, robust term on) or hardware (Sec. IV-B.3: F = 2, "
+             "G = 20, no robust term)"),
+    Spec("controller.F", _SIM_GAINS["F"], lo=0.0, hi=1e4, controllers=_NN,
+         doc="learning rate F of W (35); default: the gains set's"),
+    Spec("controller.G", _SIM_GAINS["G"], lo=0.0, hi=1e4, controllers=_NN,
+         doc="learning rate G of V (35); default: the gains set's"),
+    Spec("controller.kappa", _SIM_GAINS["kappa"], lo=0.0, hi=10.0, controllers=_NN,
+         doc="e-modification gain kappa (35), 1e-6 in the paper; default: the gains set's"),
+    Spec("controller.robust", bool(_SIM_GAINS["robust"]), kind="bool", controllers=_NN,
+         doc="robustifying term v (34) on; default: the gains set's"),
+    Spec("controller.Kz", 0.2, lo=0.0, hi=100.0, controllers=_NN,
+         doc="robust gain Kz (34), 0.2 in Sec. III-C"),
+    Spec("controller.Zm", 50.0, lo=0.0, hi=1e4, controllers=_NN,
+         doc="weight bound Zm (34), 50 in Sec. III-C"),
+    Spec("controller.alpha", 1.0, lo=0.01, hi=10.0, controllers=_NN,
+         doc="sigmoid slope factor alpha: slopes k alpha, k = 1..10 (Sec. III-C)"),
+    Spec("controller.network", True, kind="bool", controllers=_NN,
+         doc="the network on: its output and tuning (off: the PD and fast loop of this run "
+             "alone, the weights kept)"),
+    Spec("Ts", 5e-3, lo=1e-5, hi=0.1, unit="s", live=False,
+         doc="controller sample period, 5 ms on the test bed (Sec. IV-A); a multiple of dt"),
+    Spec("substeps", 2, kind="int", lo=1, hi=20, live=False,
+         doc="RK4 plant steps per output row: h = dt/2 = 5e-4 s [P] (SPEC 3(f))"),
+    Spec("view.exaggeration", 10.0, lo=0.0, hi=200.0,
+         doc="how many times the drawn beam deflection is enlarged (display only)"),
+])  # fmt: skip
 
-@dataclass
-class FlexControllerConfig:
-    """One controller of paper 002 with the paper's defaults [P] (SPEC 3(b)).
+# The kernel's parameter vector: the controller's gain vector (GAINS, in its order), the
+# plant's live parameters, then three fixed slots.
+LAYOUT = VectorLayout(TABLE, [
+    *(f"controller.{k}" for k in GAINS),
+    "friction.b_h", "friction.F_c", "friction.F_e", "friction.extra", "plant.K_a",
+])  # fmt: skip
+_O = LAYOUT.offset
+_P_GAINS = _O["controller.network"]  # control_sample's g = p[_P_GAINS : _P_GAINS + N_GAINS]
+assert {k: _O[f"controller.{k}"] - _P_GAINS for k in GAINS} == GAIN_SLOTS
+_P_KA = _O["plant.K_a"]
+_P_BH, _P_FC, _P_FE, _P_EXTRA = (_O[f"friction.{k}"] for k in ("b_h", "F_c", "F_e", "extra"))
+_P_KIND = LAYOUT.size  # controller kind (KINDS), not a parameter
+_P_EPS = LAYOUT.size + 1  # tanh smoothing velocity eps_v of the friction [rad/s]
+_P_L = LAYOUT.size + 2  # beam length L [m]
+_N_P = LAYOUT.size + 3
 
-    kind : "pd" | "pid" | "nn"; Kv [u s/rad], Lambda [1/s], Ki [u/(rad s)] (PID);
-    KpF, KdF : (2,) fast-loop gains K_pF/eps^2 [u/rad], K_dF/eps [u s/rad] of (17);
-    F, G, kappa : NN learning rates and e-modification (35); robust, Kz, Zm : (34);
-    alpha : slope factor of the sigmoids (sigma_k slope k alpha).
-    """
-
-    kind: str = "nn"
-    Kv: float = 36.0
-    Lambda: float = 200.0 / 36.0
-    Ki: float = 100.0
-    KpF: np.ndarray = field(default_factory=lambda: np.array([-8.0, 10.0]))
-    KdF: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0]))
-    fast_loop: bool = True
-    F: float = GAIN_SETS["simulation"]["F"]
-    G: float = GAIN_SETS["simulation"]["G"]
-    kappa: float = GAIN_SETS["simulation"]["kappa"]
-    robust: bool = bool(GAIN_SETS["simulation"]["robust"])
-    Kz: float = 0.2
-    Zm: float = 50.0
-    alpha: float = 1.0
-
-
-# Controller parameter vector layout.
-_KIND, _NN_ON, _KV, _LAM, _KI, _F, _G, _KAPPA, _ROB, _KZ, _ZM = range(11)
-_KPF1, _KPF2, _KDF1, _KDF2, _FAST = 11, 12, 13, 14, 15
-_N_P = 16
-# Plant parameter vector layout.
-_BH, _FC, _FE, _EPS, _KA, _EXTRA, _L = range(7)
-_N_PL = 7
-# Controller state layout (the values held between samples).
-_TH_PREV, _QF1_PREV, _QF2_PREV, _INT, _U, _R, _UF, _HHAT, _NW, _NV = range(10)
-_N_CS = 10
-
-OK, NONFINITE, SPIN, BENDING, WEIGHTS = 0, 1, 2, 3, 4
 MAX_ANGLE = 10.0  # [rad]: the test bed's link never leaves a fraction of a turn
 MAX_DEFLECTION = 0.3  # [m] = 0.25 L: far outside the small-deflection model
 MAX_WEIGHT_NORM = 1e6
@@ -122,38 +179,39 @@ SIGNALS = [
     ("norm_W", 1, "", ("||W||",), "Frobenius norm of W"),
     ("norm_V", 1, "", ("||V||",), "Frobenius norm of V"),
 ]
+_C = signal_columns(SIGNALS)
+C_Q, C_QD, C_E, C_R, C_TAU, C_TORQUE = _C["q"], _C["q_d"], _C["e"], _C["r"], _C["tau"], \
+    _C["torque"]  # fmt: skip
+C_UF, C_HHAT, C_QF, C_DELTA, C_TIP = _C["u_F"], _C["h_hat"], _C["q_f"], _C["delta"], \
+    _C["tip_deflection"]  # fmt: skip
+C_QDOT, C_FRIC, C_NW, C_NV = _C["qdot"], _C["friction"], _C["norm_W"], _C["norm_V"]
+
+STOPS = {
+    WEIGHTS: Explanation("The network weights grew without bound at t = {t} s."),
+    TOO_FAST: Explanation(
+        f"The hub turned more than {MAX_ANGLE:g} rad at t = {{t}} s: the loop is unstable.",
+        "Reset, then lower {lower}, or the fast-loop gains KpF.",
+    ),
+    BENDING: Explanation(
+        f"The beam bent more than {MAX_DEFLECTION:g} m at the tip at t = {{t}} s: the "
+        "flexible modes are unstable.",
+        "Reset, then lower {lower} or the fast-loop gains KpF and KdF.",
+    ),
+    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s."),
+}
 
 
 # nogil: the server steps sessions on worker threads, which then really run in parallel.
 @njit(cache=True, error_model="numpy", nogil=True)
 def _advance_kernel(
-    n,
-    k0,
-    dt,
-    substeps,
-    every,
-    pl,
-    Minv,
-    D,
-    K,
-    p,
-    slope,
-    qd_b,
-    qdd_b,
-    qddd_b,
-    x,
-    cs,
-    W,
-    V,
-    dWp,
-    dVp,
-    out,
-):
-    """Advance n rows from row k0; returns (rows done, reason). x (8,), cs (_N_CS,),
+    n, k0, dt, substeps, every, p, Minv, D, K, slope, qd_b, qdd_b, qddd_b, x, cs, W, V, dWp,
+    dVp, out,
+):  # fmt: skip
+    """Advance n rows from row k0; returns (rows done, reason). x (8,), cs (N_CS,),
     W (11, 1), V (6, 10), dWp/dVp the previous right-hand sides of (35); out (n, cols)."""
     h = dt / substeps
     Ts = dt * every
-    L = pl[_L]
+    L = p[_P_L]
     n_hid = V.shape[1]
     x_bar = np.empty(N_INPUTS + 1)
     z = np.empty(n_hid)
@@ -167,104 +225,45 @@ def _advance_kernel(
     k3 = np.empty(8)
     k4 = np.empty(8)
     xt = np.empty(8)
-    kind = int(p[_KIND])
-    extra = pl[_EXTRA] > 0.5
+    kind = int(p[_P_KIND])
+    extra = p[_P_EXTRA] > 0.5
+    b_h, F_c, F_e, eps = p[_P_BH], p[_P_FC], p[_P_FE], p[_P_EPS]
+    g = p[_P_GAINS : _P_GAINS + N_GAINS]
     for i in range(n):
         k = k0 + i
         qd, qd_dot, qd_ddot = qd_b[i, 0], qdd_b[i, 0], qddd_b[i, 0]
-        if k % every == 0:
-            theta = x[0]
-            qf1 = x[1] / L
-            qf2 = x[2] / L
-            if k == 0:  # no earlier sample: the backward difference starts at zero
-                cs[_TH_PREV], cs[_QF1_PREV], cs[_QF2_PREV] = theta, qf1, qf2
-            theta_dot = (theta - cs[_TH_PREV]) / Ts
-            qf1_dot = (qf1 - cs[_QF1_PREV]) / Ts
-            qf2_dot = (qf2 - cs[_QF2_PREV]) / Ts
-            cs[_TH_PREV], cs[_QF1_PREV], cs[_QF2_PREV] = theta, qf1, qf2
-            e = qd - theta
-            edot = qd_dot - theta_dot
-            r = edot + p[_LAM] * e
-            u_bar = p[_KV] * r
-            if kind == 1:
-                cs[_INT] += Ts * e
-                u_bar += p[_KI] * cs[_INT]
-            h_hat = 0.0
-            if kind == 2 and p[_NN_ON] > 0.5:
-                x_bar[0] = 1.0
-                x_bar[1], x_bar[2], x_bar[3], x_bar[4], x_bar[5] = e, edot, qd, qd_dot, qd_ddot
-                nn_output(W, V, x_bar, slope, z, s, ds, s_bar)
-                nn_weight_derivatives(W, V, x_bar, z, s_bar, ds, r, p[_F], p[_G], p[_KAPPA], dW, dV)
-                for a in range(W.shape[0]):
-                    W[a, 0] += 0.5 * Ts * (dW[a, 0] + dWp[a, 0])
-                    dWp[a, 0] = dW[a, 0]
-                for a in range(V.shape[0]):
-                    for b in range(n_hid):
-                        V[a, b] += 0.5 * Ts * (dV[a, b] + dVp[a, b])
-                        dVp[a, b] = dV[a, b]
-                h_hat = nn_output(W, V, x_bar, slope, z, s, ds, s_bar)
-                cs[_NW] = frobenius(W)
-                cs[_NV] = frobenius(V)
-                if cs[_NW] > MAX_WEIGHT_NORM or cs[_NV] > MAX_WEIGHT_NORM:
-                    return i, WEIGHTS
-                u_bar += h_hat
-                if p[_ROB] > 0.5:  # u_bar = h_hat + Kv r - v, v = -Kz(||Z|| + Zm) r (34)
-                    z_norm = math.sqrt(cs[_NW] * cs[_NW] + cs[_NV] * cs[_NV])
-                    u_bar += p[_KZ] * (z_norm + p[_ZM]) * r
-            u_F = 0.0
-            if p[_FAST] > 0.5:
-                u_F = fast_loop(qf1, qf2, qf1_dot, qf2_dot, p[_KPF1], p[_KPF2], p[_KDF1], p[_KDF2])
-            cs[_U] = u_bar + u_F
-            cs[_R], cs[_UF], cs[_HHAT] = r, u_F, h_hat
-        torque = pl[_KA] * cs[_U]
+        if k % every == 0 and not control_sample(
+            kind, k == 0, x[0], x[1] / L, x[2] / L, qd, qd_dot, qd_ddot, Ts, g, MAX_WEIGHT_NORM,
+            cs, W, V, dWp, dVp, slope, x_bar, z, s, ds, s_bar, dW, dV,
+        ):  # fmt: skip
+            return i, WEIGHTS
+        torque = p[_P_KA] * cs[CS_U]
         row = out[i]
         row[0] = k * dt
-        row[1] = x[0]
-        row[2] = qd
-        row[3] = qd - x[0]
-        row[4] = cs[_R]
-        row[5] = cs[_U]
-        row[6] = torque
-        row[7] = cs[_UF]
-        row[8] = cs[_HHAT]
-        row[9] = x[1] / L
-        row[10] = x[2] / L
-        row[11] = x[1]
-        row[12] = x[2]
-        row[13] = x[3]
-        row[14] = x[1] + x[2] + x[3]
-        row[15] = x[4]
-        sgn = math.tanh(x[4] / pl[_EPS])
-        fr = pl[_BH] * x[4] + pl[_FC] * sgn
-        if extra:
-            fr += pl[_FE] * sgn + 0.5 * pl[_FE] * x[4]
-        row[16] = fr
-        row[17] = cs[_NW]
-        row[18] = cs[_NV]
+        row[C_Q] = x[0]
+        row[C_QD] = qd
+        row[C_E] = qd - x[0]
+        row[C_R] = cs[CS_R]
+        row[C_TAU] = cs[CS_U]
+        row[C_TORQUE] = torque
+        row[C_UF] = cs[CS_UF]
+        row[C_HHAT] = cs[CS_HHAT]
+        row[C_QF] = x[1] / L
+        row[C_QF + 1] = x[2] / L
+        for j in range(3):
+            row[C_DELTA + j] = x[1 + j]
+        row[C_TIP] = x[1] + x[2] + x[3]
+        row[C_QDOT] = x[4]
+        row[C_FRIC] = hub_friction(x[4], b_h, F_c, F_e, eps, extra)
+        row[C_NW] = cs[CS_NW]
+        row[C_NV] = cs[CS_NV]
         for _ in range(substeps):
-            rk4_step(
-                x,
-                torque,
-                h,
-                Minv,
-                D,
-                K,
-                pl[_BH],
-                pl[_FC],
-                pl[_FE],
-                pl[_EPS],
-                extra,
-                k1,
-                k2,
-                k3,
-                k4,
-                xt,
-            )
+            rk4_step(x, torque, h, Minv, D, K, b_h, F_c, F_e, eps, extra, k1, k2, k3, k4, xt)
         for j in range(8):
             if not np.isfinite(x[j]):
                 return i + 1, NONFINITE
         if abs(x[0]) > MAX_ANGLE:
-            return i + 1, SPIN
+            return i + 1, TOO_FAST
         if abs(x[1]) + abs(x[2]) + abs(x[3]) > MAX_DEFLECTION:
             return i + 1, BENDING
     return n, OK
@@ -273,281 +272,120 @@ def _advance_kernel(
 class FlexibleLinkSimulation(Simulation):
     """Live/batch simulation of paper 002: one flexible link, one controller.
 
-    Parameters (``sim.parameters()``): controller.Kv, controller.Lambda, controller.Ki
-    (PID), controller.F/G/kappa/robust/Kz/Zm/alpha/nn (NN), controller.KpF, controller.KdF,
-    controller.fast_loop; friction.extra, friction.F_e, friction.F_c, friction.b_h;
-    plant.K_a, plant.J_h; reference fields; view.exaggeration.
+    ``controller``: "pd", "pid" or "nn"; ``values``: parameter path -> value for any path
+    of ``TABLE`` that applies to that controller (the rest keep the paper's defaults; for
+    the NN, F, G, kappa and robust not given come from ``controller.gains``). The live
+    parameters are the live paths of ``TABLE`` plus the reference's fields
+    (``reference.amplitude``, ``reference.omega``, ...).
     """
+
+    TABLE = TABLE
+    STOPS = STOPS
 
     def __init__(
         self,
         name: str = "nn",
-        plant: FlexibleLinkParams | None = None,
-        controller: FlexControllerConfig | None = None,
+        controller: str = "nn",
+        values: Mapping[str, Any] | None = None,
         reference: Reference | None = None,
-        extra_friction: bool = False,
         dt: float = 1e-3,
-        substeps: int = 2,
-        Ts: float = 5e-3,
-        exaggeration: float = 10.0,
         seed: int = 0,
     ) -> None:
         super().__init__(name, dt, seed)
-        self.plant = plant or FlexibleLinkParams()
-        self.controller = c = controller or FlexControllerConfig()
+        if controller not in KINDS:
+            raise ParameterError(f"controller.kind: expected pd, pid or nn, got {controller!r}")
+        self.kind = controller
+        given = dict(values or {})
+        gains = given.get("controller.gains", TABLE.default("controller.gains"))
+        if gains not in GAIN_SETS:
+            raise ParameterError(f"controller.gains: expected one of {', '.join(GAIN_SETS)}")
+        preset = {f"controller.{k}": v for k, v in GAIN_SETS[gains].items()}
+        self.values = v = TABLE.resolve({**preset, **given})
         self.reference = reference or Sinusoid(
             np.array([0.05]), np.array([math.pi]), np.array([0.0]), np.array([0.0])
         )
-        if c.kind not in KINDS:
-            raise ParameterError(f"controller.kind: expected pd, pid or nn, got {c.kind!r}")
-        if int(substeps) < 1:
-            raise ParameterError(f"substeps must be >= 1, got {substeps!r}")
-        every = Ts / dt
+        every = v["Ts"] / self.dt
         if abs(every - round(every)) > 1e-9 or round(every) < 1:
-            raise ParameterError(f"Ts = {Ts} s must be a whole multiple of dt = {dt} s")
-        self.substeps = int(substeps)
+            raise ParameterError(f"Ts = {v['Ts']} s must be a whole multiple of dt = {dt} s")
+        if int(v["substeps"]) < 1:
+            raise ParameterError(f"substeps must be >= 1, got {v['substeps']!r}")
+        self.substeps = int(v["substeps"])
         self.every = int(round(every))
         self.Ts = self.every * self.dt
-        self.exaggeration = float(exaggeration)
-        pp = self.plant
-        self._pl = np.array(
-            [pp.b_h, pp.F_c, pp.F_e, pp.eps_v, pp.K_a, float(extra_friction), pp.length]
-        )
-        self._J_h = pp.J_h
+        self.exaggeration = float(v["view.exaggeration"])
+        self.plant = FlexibleLinkParams(
+            J_h=v["plant.J_h"], K_a=v["plant.K_a"], damping_ratios=(v["plant.damping_ratio"],) * 3,
+            b_h=v["friction.b_h"], F_c=v["friction.F_c"], F_e=v["friction.F_e"],
+        )  # fmt: skip
         self._build_matrices()
         self._p = np.zeros(_N_P)
-        self._p[_KIND] = KINDS[c.kind]
-        self._p[_NN_ON] = 1.0
-        self._p[_KV], self._p[_LAM], self._p[_KI] = c.Kv, c.Lambda, c.Ki
-        self._p[_F], self._p[_G], self._p[_KAPPA] = c.F, c.G, c.kappa
-        self._p[_ROB], self._p[_KZ], self._p[_ZM] = float(c.robust), c.Kz, c.Zm
-        self._p[_KPF1], self._p[_KPF2] = np.asarray(c.KpF, dtype=float)
-        self._p[_KDF1], self._p[_KDF2] = np.asarray(c.KdF, dtype=float)
-        self._p[_FAST] = float(c.fast_loop)
-        self._alpha = float(c.alpha)
+        self._p[: LAYOUT.size] = LAYOUT.pack(v)
+        self._p[_P_KIND] = KINDS[controller]
+        self._p[_P_EPS], self._p[_P_L] = self.plant.eps_v, self.plant.length
+        self._alpha = float(v["controller.alpha"])
         self._slope = slopes(self._alpha, N_HIDDEN)
         self._define_signals(SIGNALS)
         self._register_parameters()
-        self._phi_nodes = mode_shapes(np.linspace(0.0, pp.length, _N_SEG + 1), pp.length)
-        self.bodies = _link_bodies(pp)
+        self._view = LinkView(self.plant)
+        self.bodies = link_bodies(self.plant)
         self._restart()
 
     def _build_matrices(self) -> None:
-        p = self.plant
-        if self._J_h != p.J_h:
-            p = FlexibleLinkParams(**{**p.__dict__, "J_h": self._J_h})
-        M, D, K = system_matrices(p)
+        M, D, K = system_matrices(self.plant)
         self._Minv = np.ascontiguousarray(np.linalg.inv(M))
         self._D, self._K = D, K
 
     # -- state ----------------------------------------------------------------------
     def _restart(self) -> None:
         self.x = np.zeros(8)
-        self._cs = np.zeros(_N_CS)
+        self._cs = np.zeros(N_CS)
         self.W = np.zeros((N_HIDDEN + 1, 1))
         self.V = np.zeros((N_INPUTS + 1, N_HIDDEN))
         self._dW_prev = np.zeros_like(self.W)
         self._dV_prev = np.zeros_like(self.V)
 
     def _advance(self, n: int, out: np.ndarray) -> tuple[int, int]:
-        t = (self.steps_done + np.arange(n)) * self.dt
-        q_d, qd_dot, qd_ddot = self.reference.evaluate(t)
+        q_d, qd_dot, qd_ddot = self.reference.evaluate(self._times(n))
         k, reason = _advance_kernel(
-            n,
-            self.steps_done,
-            self.dt,
-            self.substeps,
-            self.every,
-            self._pl,
-            self._Minv,
-            self._D,
-            self._K,
-            self._p,
-            self._slope,
+            n, self.steps_done, self.dt, self.substeps, self.every, self._p, self._Minv,
+            self._D, self._K, self._slope,
             np.ascontiguousarray(q_d, dtype=np.float64),
             np.ascontiguousarray(qd_dot, dtype=np.float64),
             np.ascontiguousarray(qd_ddot, dtype=np.float64),
-            self.x,
-            self._cs,
-            self.W,
-            self.V,
-            self._dW_prev,
-            self._dV_prev,
-            out,
-        )
+            self.x, self._cs, self.W, self.V, self._dW_prev, self._dV_prev, out,
+        )  # fmt: skip
         return int(k), int(reason)
 
-    def _explain(self, reason: int, t: float) -> Divergence:
-        nn = self._p[_KIND] == KINDS["nn"]
-        lower = "the learning rates F and G" if nn else "the gains Kv and Ki"
-        if reason == WEIGHTS:
-            return Divergence(
-                t,
-                f"The network weights grew without bound at t = {t:.3f} s.",
-                "Reset, then lower the learning rates F and G.",
-            )
-        if reason == SPIN:
-            return Divergence(
-                t,
-                f"The hub turned more than {MAX_ANGLE:g} rad at t = {t:.3f} s: the loop is "
-                "unstable.",
-                f"Reset, then lower {lower}, or the fast-loop gains KpF.",
-            )
-        if reason == BENDING:
-            return Divergence(
-                t,
-                f"The beam bent more than {MAX_DEFLECTION:g} m at the tip at t = {t:.3f} s: "
-                "the flexible modes are unstable.",
-                f"Reset, then lower {lower} or the fast-loop gains KpF and KdF.",
-            )
-        return Divergence(
-            t,
-            f"The simulation produced a non-finite number at t = {t:.3f} s.",
-            f"Reset, then lower {lower}.",
+    def to_lower(self) -> str:
+        return {"nn": "the learning rates F and G", "pid": "the gains Kv and Ki"}.get(
+            self.kind, "the gain Kv"
         )
 
     # -- parameters -----------------------------------------------------------------
     def _register_parameters(self) -> None:
-        p, pl = self._p, self._pl
-        add = self._add_parameter
-        kind = int(p[_KIND])
-
-        def slot(arr, idx, path, lo, hi, unit="", doc=""):
-            add(array_float(arr, idx, path, lo, hi, unit, doc))
-
-        def flag(arr, idx, path, doc):
-            add(array_flag(arr, idx, path, doc))
-
-        def pair(idx, path, lo, hi, unit, doc):
-            add(array_vector(p, idx, 2, path, lo, hi, unit, doc))
-
-        slot(p, _KV, "controller.Kv", 0.0, 1e3, "cmd s/rad", "PD gain Kv (33)")
-        slot(p, _LAM, "controller.Lambda", 0.0, 1e3, "1/s", "filtered-error gain Lambda (20)")
-        pair(_KPF1, "controller.KpF", -1e3, 1e3, "cmd/rad", "fast-loop gains K_pF/eps^2 (17)")
-        pair(_KDF1, "controller.KdF", -1e3, 1e3, "cmd s/rad", "fast-loop gains K_dF/eps (17)")
-        flag(p, _FAST, "controller.fast_loop", "fast flexible-mode loop u_F (17) on")
-        if kind == KINDS["pid"]:
-            slot(p, _KI, "controller.Ki", 0.0, 1e4, "cmd/(rad s)", "integral gain Ki")
-        if kind == KINDS["nn"]:
-            slot(p, _F, "controller.F", 0.0, 1e4, "", "learning rate F of W (35)")
-            slot(p, _G, "controller.G", 0.0, 1e4, "", "learning rate G of V (35)")
-            slot(p, _KAPPA, "controller.kappa", 0.0, 10.0, "", "e-modification gain (35)")
-            slot(p, _KZ, "controller.Kz", 0.0, 100.0, "", "robust gain Kz (34)")
-            slot(p, _ZM, "controller.Zm", 0.0, 1e4, "", "weight bound Zm (34)")
-            flag(p, _ROB, "controller.robust", "robustifying term v (34) on")
-            flag(p, _NN_ON, "controller.nn", "network on (off = PD with the fast loop)")
-            add(
-                Parameter(
-                    "controller.alpha",
-                    "float",
-                    lambda: self._alpha,
-                    self._set_alpha,
-                    0.01,
-                    10.0,
-                    "",
-                    "sigmoid slope factor alpha (slopes k alpha, k = 1..10)",
-                )
-            )
-        flag(pl, _EXTRA, "friction.extra", "the paper's extra friction term on")
-        slot(pl, _FE, "friction.F_e", 0.0, 10.0, "N m", "extra friction level F_e")
-        slot(pl, _FC, "friction.F_c", 0.0, 10.0, "N m", "hub Coulomb friction F_c")
-        slot(pl, _BH, "friction.b_h", 0.0, 20.0, "N m s/rad", "hub viscous friction b_h")
-        slot(pl, _KA, "plant.K_a", 0.001, 10.0, "N m/cmd", "actuator gain K_a (torque = K_a u)")
-        add(
-            Parameter(
-                "plant.J_h",
-                "float",
-                lambda: self._J_h,
-                self._set_J_h,
-                0.01,
-                20.0,
-                "kg m^2",
-                "hub inertia J_h (motor, gearbox, hub)",
-            )
-        )
-        add(
-            Parameter(
-                "view.exaggeration",
-                "float",
-                lambda: self.exaggeration,
-                lambda v: setattr(self, "exaggeration", v),
-                0.0,
-                200.0,
-                "",
-                "how many times the drawn beam deflection is enlarged",
-            )
-        )
+        kernel = [p for p in LAYOUT.offset if TABLE[p].applies_to(self.kind)]
+        self.bind_slots(LAYOUT, self._p, kernel)
+        self.bind("plant.J_h", lambda: self.plant.J_h, self._set_J_h)
+        if self.kind == "nn":
+            self.bind("controller.alpha", lambda: self._alpha, self._set_alpha)
+        self.bind("view.exaggeration", lambda: self.exaggeration,
+                  lambda x: setattr(self, "exaggeration", x))  # fmt: skip
         for fname in ("amplitude", "omega", "phase", "offset", "initial"):
             if hasattr(self.reference, fname):
                 unit = "rad/s" if fname == "omega" else "rad"
-                add(attribute_parameter(self.reference, fname, f"reference.{fname}", "vector",
-                                        -100.0, 100.0, unit, f"reference {fname}", 1))  # fmt: skip
+                self._add_parameter(attribute_parameter(
+                    self.reference, fname, f"reference.{fname}", "vector", -100.0, 100.0, unit,
+                    f"reference {fname}", 1))  # fmt: skip
 
     def _set_alpha(self, v: float) -> None:
         self._alpha = v
         self._slope[:] = slopes(v, N_HIDDEN)
 
     def _set_J_h(self, v: float) -> None:
-        self._J_h = v
+        self.plant = dataclasses.replace(self.plant, J_h=v)
         self._build_matrices()
 
     # -- 3D -------------------------------------------------------------------------
     def body_poses(self) -> np.ndarray:
-        t = np.array([self.t])
-        q_d = float(self.reference.evaluate(t)[0][0, 0])
-        return _link_poses(
-            self.x[0], self.x[1:4], q_d, self._phi_nodes, self.plant.length, self.exaggeration
-        )
-
-
-_N_SEG = 10
-_HUB_HEIGHT = 0.3  # [m] the beam moves in a horizontal plane 0.3 m above the floor
-_HUB_RADIUS = 0.06
-# meshcat cylinders lie along their local y axis; the hub axis is the world z axis.
-_CYL_ALONG_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
-
-
-def _link_bodies(p: FlexibleLinkParams) -> list[Body]:
-    seg = p.length / _N_SEG
-    beam = [
-        # the 2 in side is vertical and the 1/8 in side horizontal: the beam bends in the
-        # horizontal plane; the drawn thickness is doubled so it stays visible.
-        Body(f"beam{i}", "box", (seg * 1.02, 2 * p.thickness, p.width), 0xC0C7D1)
-        for i in range(_N_SEG)
-    ]
-    return [
-        Body("pedestal", "cylinder", (0.035, _HUB_HEIGHT - 0.04), 0x555B66),
-        Body("hub", "cylinder", (_HUB_RADIUS, 0.08), 0x1F2937),
-        *beam,
-        Body("tip", "sphere", (0.025,), 0xF59E0B, trail=True),
-        Body("reference", "box", (p.length, 0.004, 0.004), 0x22C55E, opacity=0.5),
-    ]
-
-
-def _rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _link_poses(theta, delta, q_d, phi_nodes, L, exaggeration) -> np.ndarray:
-    """(14, 4, 4): pedestal, hub, 10 beam segments along w(x, t), tip, reference ray."""
-    n_nodes = phi_nodes.shape[0]
-    xs = np.linspace(0.0, L, n_nodes)
-    w = exaggeration * phi_nodes @ np.asarray(delta)
-    R_hub = _rot_z(theta)
-    hub = np.array([0.0, 0.0, _HUB_HEIGHT])
-    poses = np.tile(np.eye(4), (4 + _N_SEG, 1, 1))
-    poses[0, :3, :] = _CYL_ALONG_Z[:3, :]
-    poses[0, :3, 3] = (0.0, 0.0, (_HUB_HEIGHT - 0.04) / 2)
-    poses[1, :3, :3] = R_hub @ _CYL_ALONG_Z[:3, :3]
-    poses[1, :3, 3] = hub
-    for i in range(_N_SEG):
-        mid = np.array([0.5 * (xs[i] + xs[i + 1]), 0.5 * (w[i] + w[i + 1]), 0.0])
-        slope = math.atan2(w[i + 1] - w[i], xs[i + 1] - xs[i])
-        poses[2 + i, :3, :3] = R_hub @ _rot_z(slope)
-        poses[2 + i, :3, 3] = hub + R_hub @ mid
-    poses[2 + _N_SEG, :3, 3] = hub + R_hub @ np.array([L, w[-1], 0.0])
-    R_ref = _rot_z(q_d)
-    poses[3 + _N_SEG, :3, :3] = R_ref
-    poses[3 + _N_SEG, :3, 3] = hub + R_ref @ np.array([L / 2, 0.0, 0.045])
-    return poses
+        q_d = float(self.reference.evaluate(np.array([self.t]))[0][0, 0])
+        return self._view.poses(self.x[0], self.x[1:4], q_d, self.exaggeration)
