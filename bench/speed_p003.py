@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from sim.simulate import run  # noqa: E402
-from sim.systems.dd_arm import DDArmSimulation, DDControllerConfig  # noqa: E402
+from sim.systems.dd_arm import DDArmSimulation  # noqa: E402
 
 KINDS = ("ct", "fls", "smnn")
 
@@ -32,8 +32,8 @@ CHILD = """
 import sys, time
 sys.path.insert(0, {root!r})
 from sim.simulate import run
-from sim.systems.dd_arm import DDArmSimulation, DDControllerConfig
-s = DDArmSimulation({kind!r}, DDControllerConfig(kind={kind!r}))
+from sim.systems.dd_arm import DDArmSimulation
+s = DDArmSimulation({kind!r}, {kind!r})
 t0 = time.perf_counter(); run(s, {dur!r}); print(time.perf_counter() - t0)
 """
 
@@ -55,9 +55,9 @@ def main() -> None:
     a = ap.parse_args()
     out = {"duration_s": a.duration, "controller_rate_hz": 1000, "plant_substeps": 4}
     for kind in KINDS:
-        run(DDArmSimulation(kind, DDControllerConfig(kind=kind)), 0.01)  # warm-up
+        run(DDArmSimulation(kind, kind), 0.01)  # warm-up
         wall = _best_of(
-            lambda k=kind: run(DDArmSimulation(k, DDControllerConfig(kind=k)), a.duration),
+            lambda k=kind: run(DDArmSimulation(k, k), a.duration),
             a.repeats,
         )
         env = dict(os.environ, NUMBA_DISABLE_JIT="1")

@@ -58,7 +58,7 @@ controls:
     widget: toggle
   - id: r_load
     label: Load position on the forearm
-    path: load.r_load
+    path: plant.r_load
     widget: slider
     min: 0.0
     max: 0.4

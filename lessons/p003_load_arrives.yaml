@@ -28,11 +28,20 @@ steps:
       lets a small network estimate the dynamics it does not know. Both show a short
       peak at each load change and then **bring the error back down**; the torque of
       joints 2 and 3 steps by the load's gravity torque (Fig. 7 of the paper).
+      The sliding-mode arm does not always get all the way back: after some load changes
+      a joint stops a fraction of a milliradian off, held by static friction, still about
+      fifty times closer than computed torque. Its largest tip error depends on the
+      network's random initial weights: 1.7 to 3 times below computed torque's over
+      twelve seeds, not always the factor of two or more that seed 0 shows.
   - title: "4. Make it harder"
     text: |
       Move the load to the **tip** (`r_load` = 0.40 m): the joint-3 gravity torque grows by
       about 18 N m and the forearm inertia eightfold. Or set the load **always on** and
       watch which controller copes during the fast moves. Press **reset** to start again.
+      Switch off **NN clamp guard**: it is our addition, not the paper's (an output held at
+      its clamp is not pushed further out). Without it the network can wind up against
+      its clamps: on five of eight seeds the sliding-mode arm then loses the path by tens
+      of centimetres. This lesson's seed 0 is one of the three where it does not.
 experiment:
   system: dd_arm
   controllers:
@@ -54,7 +63,7 @@ controls:
       - {value: "off", label: "never"}
   - id: r_load
     label: Load position on the forearm
-    path: load.r_load
+    path: plant.r_load
     widget: slider
     min: 0.0
     max: 0.4
@@ -63,7 +72,7 @@ controls:
     help: "0.15 m is the forearm clamp; 0.40 m is the tip (a stress case)"
   - id: load_mass
     label: Load mass
-    path: load.mass
+    path: plant.load_mass
     widget: slider
     min: 0
     max: 10
@@ -71,9 +80,15 @@ controls:
     unit: kg
   - id: quantization
     label: Resolver quantisation (16 bit)
-    path: sensor.quantization
+    path: plant.quantization
     widget: toggle
     help: "SM-NN learns from sigma_dot, a second difference of the positions: resolver steps become large noise there"
+  - id: clamp_guard
+    label: NN clamp guard (not in the paper)
+    path: controller.clamp_guard
+    target: smnn
+    widget: toggle
+    help: "skip an NN update that would push an output held at its clamp further out; off = the paper's plain rule"
 plots:
   - {id: tip, title: "Tip position error (11)", signals: [tip_error], unit: mm}
   - {id: load, title: "Load attached", signals: [load]}

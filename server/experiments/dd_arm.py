@@ -1,7 +1,9 @@
 """Paper 003 experiments (system: dd_arm): schema and builder.
 
-SPEC.md section 4; the simulation is sim/systems/dd_arm.py.  Defaults are the paper's
-[P] or the spec's assumptions [A]; every vector is per joint (joint 1, 2, 3).
+SPEC.md section 4; the simulation is sim/systems/dd_arm.py.  Every default, range and
+description of a parameter comes from its table (``TABLES``: the gains' defaults differ
+per controller kind); the moves and the load schedule default to sim/references/dd_arm.py.
+Every vector is per joint (joint 1, 2, 3).
 """
 
 from __future__ import annotations
@@ -9,91 +11,91 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
-from server.schema_types import Finite, Name, NonNeg, Strict
-from sim.plants.dd_arm import DDFriction
-from sim.systems.dd_arm import (
-    DDArmSimulation,
-    DDControllerConfig,
-    DDPlantConfig,
-    LoadSchedule,
-    PointToPoint,
-)
+from server.schema_types import Finite, Name, NonNeg, Strict, TableModel, run_values, table_field
+from sim.references.dd_arm import LOAD_MODES, LoadSchedule, PointToPoint
+from sim.simulate import ParameterError, coerce
+from sim.systems.dd_arm import TABLE, TABLES, DDArmSimulation
 
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
-Pos3 = Annotated[
-    list[Annotated[float, Field(ge=0.0, allow_inf_nan=False)]], Field(min_length=3, max_length=3)
-]
+CT, FLS, SM, DD = TABLES["ct"], TABLES["fls"], TABLES["smnn"], TABLE
 
 
-class CTController(Strict):
+class CTController(TableModel):
     """Computed torque (6)-(9) on an inexact model without the load (SPEC 4(b).1)."""
 
+    TABLE, PREFIX = CT, "controller"
     kind: Literal["ct"]
-    Kp: Pos3 = Field([100.0, 300.0, 900.0], description="position gain [1/s^2] [P]")
-    Kv: Pos3 = Field([20.0, 35.0, 60.0], description="velocity gain [1/s] [P]")
-    m2_scale: NonNeg = Field(0.85, le=3, description="model link-2 mass / true [A]")
-    c2_scale: NonNeg = Field(0.90, le=3, description="model link-2 COM / true [A]")
-    m3_scale: NonNeg = Field(0.85, le=3, description="model link-3 mass / true [A]")
-    I2_scale: NonNeg = Field(0.8, le=3, description="model link-2 inertia / true [A]")
-    armature_scale: NonNeg = Field(0.5, le=3, description="model rotor inertias / true [A]")
-    friction_comp: bool = Field(True, description="add the measured friction (10)")
+    Kp: Vec3 = table_field(CT, "controller.Kp")
+    Kv: Vec3 = table_field(CT, "controller.Kv")
+    m2_scale: float = table_field(CT, "controller.m2_scale")
+    c2_scale: float = table_field(CT, "controller.c2_scale")
+    m3_scale: float = table_field(CT, "controller.m3_scale")
+    I2_scale: float = table_field(CT, "controller.I2_scale")
+    armature_scale: float = table_field(CT, "controller.armature_scale")
+    friction_comp: bool = table_field(CT, "controller.friction_comp")
 
 
-class FLSController(Strict):
+class FLSController(TableModel):
     """CT-like adaptive fuzzy system (18)-(29), Table 1 rule base (SPEC 4(b).2)."""
 
+    TABLE, PREFIX = FLS, "controller"
     kind: Literal["fls"]
-    Kp: Pos3 = Field([1000.0, 2400.0, 1200.0], description="position gain [1/s^2] [P]")
-    Kv: Pos3 = Field([64.0, 98.0, 70.0], description="velocity gain [1/s] [P]")
-    M_bar: Pos3 = Field([3.5, 2.5, 0.13], description="average inertia [kg m^2] [P]")
-    alpha: Pos3 = Field([1.0, 1.0, 1.0], description="adaptation rate, per sample [P/A]")
-    a1: Pos3 = Field([44.0, 50.0, 7.0], description="position weight of (27) [P]")
-    a2: Pos3 = Field([0.7, 1.0, 0.2], description="velocity weight of (27) [P]")
-    X: Pos3 = Field([1.5, 6.0, 50.0], description="outer MF centres: rad, rad/s, rad/s^2 [A]")
-    sigma_ratio: float = Field(0.5, gt=0, le=5, description="MF width / X [A]")
-    slope: float = Field(2.0, gt=0, le=10, description="bell slope b of (21) [A]")
-    adapt: bool = Field(True, description="adaptation (26) on")
-    p0: NonNeg = Field(0.01, le=10, description="P(0) ~ U(-p0, p0) [N m] [A]")
+    Kp: Vec3 = table_field(FLS, "controller.Kp")
+    Kv: Vec3 = table_field(FLS, "controller.Kv")
+    M_bar: Vec3 = table_field(FLS, "controller.M_bar")
+    alpha: Vec3 = table_field(FLS, "controller.alpha")
+    a1: Vec3 = table_field(FLS, "controller.a1")
+    a2: Vec3 = table_field(FLS, "controller.a2")
+    X: Vec3 = table_field(FLS, "controller.X")
+    sigma_ratio: float = table_field(FLS, "controller.sigma_ratio")
+    slope: float = table_field(FLS, "controller.slope")
+    adapt: bool = table_field(FLS, "controller.adapt")
+    p0: float = table_field(FLS, "controller.p0")
 
 
-class SMNNController(Strict):
+class SMNNController(TableModel):
     """Continuous sliding mode with a per-joint NN (30)-(57) (SPEC 4(b).3)."""
 
+    TABLE, PREFIX = SM, "controller"
     kind: Literal["smnn"]
-    Kp: Pos3 = Field([115.0, 150.0, 180.0], description="sliding-surface Kp [1/s^2] [P]")
-    Kv: Pos3 = Field([25.0, 40.0, 20.0], description="sliding-surface Kv [1/s] [P]")
-    d: Pos3 = Field([15.0, 23.0, 20.0], description="decay d of (33) [1/s] [P]")
-    M_hat: Pos3 = Field([3.5, 2.5, 0.13], description="average inertia [kg m^2] [A]")
-    eta1: Pos3 = Field([4e-7, 6e-6, 6e-6], description="rate of output N1 [P/R]")
-    eta2: Pos3 = Field([4e-7, 6e-6, 6e-6], description="rate of output N2 [P/R]")
-    eta_h: Pos3 = Field([4e-7, 6e-6, 6e-6], description="hidden-layer rate [A]")
-    N1_max: Pos3 = Field([6.0, 6.0, 6.0], description="clamp of N1 [rad/s] [A]")
-    N2_max: Pos3 = Field([60.0, 60.0, 250.0], description="clamp of N2 [rad/s^2] [A]")
-    learn: bool = Field(True, description="NN learning on")
-    nn: bool = Field(True, description="NN on (off = plain continuous SM)")
+    Kp: Vec3 = table_field(SM, "controller.Kp")
+    Kv: Vec3 = table_field(SM, "controller.Kv")
+    d: Vec3 = table_field(SM, "controller.d")
+    M_hat: Vec3 = table_field(SM, "controller.M_hat")
+    eta1: Vec3 = table_field(SM, "controller.eta1")
+    eta2: Vec3 = table_field(SM, "controller.eta2")
+    eta_h: Vec3 = table_field(SM, "controller.eta_h")
+    N1_max: Vec3 = table_field(SM, "controller.N1_max")
+    N2_max: Vec3 = table_field(SM, "controller.N2_max")
+    learn: bool = table_field(SM, "controller.learn")
+    nn: bool = table_field(SM, "controller.nn")
+    clamp_guard: bool = table_field(SM, "controller.clamp_guard")
 
 
 DDController = Annotated[CTController | FLSController | SMNNController, Field(discriminator="kind")]
 
 
-class DDPlant(Strict):
-    """The true arm (SPEC 4(a)): friction (10), motor limits, the load."""
+class DDPlant(TableModel):
+    """The true arm (SPEC 4(a)): friction (10), motor limits, the load, the resolver."""
 
-    friction_b: Pos3 = Field([1.04, 4.05, 0.35], description="viscous b [N m s/rad] [P]")
-    friction_Lf: Pos3 = Field([3.38, 3.30, 2.06], description="Coulomb L_f [N m] [P]")
-    torque_limit: Pos3 = Field([220.0, 160.0, 60.0], description="motor limits [N m] [P]")
-    load_mass: float = Field(4.7, ge=0, le=20, description="load [kg] [P]")
-    r_load: float = Field(0.15, ge=0, le=0.4, description="load on the forearm [m] [A]")
-    quantization: bool = Field(False, description="16-bit resolver positions [A]")
+    TABLE, PREFIX = DD, "plant"
+    friction_b: Vec3 = table_field(DD, "plant.friction_b")
+    friction_Lf: Vec3 = table_field(DD, "plant.friction_Lf")
+    torque_limit: Vec3 = table_field(DD, "plant.torque_limit")
+    load_mass: float = table_field(DD, "plant.load_mass")
+    r_load: float = table_field(DD, "plant.r_load")
+    quantization: bool = table_field(DD, "plant.quantization")
 
 
-class DDLoad(Strict):
+class DDLoad(TableModel):
     """Load schedule: attach at events[0], release at events[1], ... [A]."""
 
-    mode: Literal["schedule", "on", "off"] = "schedule"
-    events: list[NonNeg] = Field([3.0, 11.0, 19.0], max_length=50)
+    TABLE, PREFIX = DD, "load"
+    mode: Literal[LOAD_MODES] = table_field(DD, "load.mode")  # type: ignore[valid-type]
+    events: list[NonNeg] = Field(default_factory=lambda: list(LoadSchedule().events),
+                                 max_length=50, description="attach/release times [s]")  # fmt: skip
 
     @model_validator(mode="after")
     def _increasing(self):
@@ -102,15 +104,20 @@ class DDLoad(Strict):
         return self
 
 
+_P2P = PointToPoint()  # the defaults of the moves
+
+
 class DDReference(Strict):
     """Point-to-point moves, the same for every joint, trapezoidal velocity [A]."""
 
     kind: Literal["point_to_point"] = "point_to_point"
-    q_c: Vec3 = Field([-0.75, -0.75, -0.75], description="start position [rad]")
-    amplitude: Vec3 = Field([1.5, 1.5, 1.5], description="move [rad]")
-    a_max: float = Field(10.0, gt=0, le=100, description="[rad/s^2]")
-    v_max: float = Field(2.0, gt=0, le=6, description="[rad/s] (motors: 6 rad/s [P])")
-    starts: list[NonNeg] = Field([1.0, 5.0, 9.0, 13.0, 17.0, 21.0], min_length=1, max_length=200)
+    q_c: Vec3 = Field(default_factory=lambda: _P2P.q_c.tolist(), description="start position [rad]")
+    amplitude: Vec3 = Field(default_factory=lambda: _P2P.amplitude.tolist(),
+                            description="move [rad]")  # fmt: skip
+    a_max: float = Field(_P2P.a_max, gt=0, le=100, description="[rad/s^2]")
+    v_max: float = Field(_P2P.v_max, gt=0, le=6, description="[rad/s] (motors: 6 rad/s [P])")
+    starts: list[NonNeg] = Field(default_factory=lambda: list(_P2P.starts), min_length=1,
+                                 max_length=200)  # fmt: skip
 
     @model_validator(mode="after")
     def _no_overlap(self):
@@ -131,38 +138,26 @@ class DDArmExperiment(Strict):
     reference: DDReference = DDReference()
     controllers: dict[Name, DDController] = Field(min_length=1, description="name -> controller")
     dt: float = Field(1e-3, gt=0, le=0.01, description="controller sample Ts [s] [A]")
-    substeps: int = Field(4, ge=1, le=64, description="plant steps per sample (dt = Ts/4)")
+    substeps: int = table_field(DD, "substeps")
     duration: float = Field(24.0, gt=0, le=600, description="batch run length [s]")
     seed: int = Field(0, ge=0, le=2**31 - 1)
+
+    @field_validator("substeps")
+    @classmethod
+    def _substeps_in_range(cls, value: int) -> int:
+        try:
+            return int(coerce(DD["substeps"], value))
+        except ParameterError as exc:
+            raise ValueError(str(exc).removeprefix("substeps: ")) from None
 
 
 def build(x: DDArmExperiment, name: str) -> DDArmSimulation:
     """The Simulation of controller ``name`` of a paper-003 experiment."""
-    c = x.controllers[name]
-    fields = c.model_dump()
-    kind = fields.pop("kind")
-    cfg = DDControllerConfig(kind=kind)
-    for key, val in fields.items():
-        if key in ("M_hat",):
-            key = "M_bar"  # the same slot: the controller's average inertia
-        setattr(cfg, key, np.array(val, dtype=float) if isinstance(val, list) else val)
-    p = x.plant
-    plant = DDPlantConfig(
-        friction=DDFriction(np.array(p.friction_b), np.array(p.friction_Lf)),
-        torque_limit=np.array(p.torque_limit),
-        load_mass=p.load_mass,
-        r_load=p.r_load,
-        quantization=p.quantization,
-    )
+    kind = x.controllers[name].kind
+    values = {p: np.array(v) if isinstance(v, list) else v
+              for p, v in run_values(x, name, TABLES[kind]).items()}  # fmt: skip
     r = x.reference
     ref = PointToPoint(np.array(r.q_c), np.array(r.amplitude), r.a_max, r.v_max, tuple(r.starts))
-    return DDArmSimulation(
-        name=name,
-        controller=cfg,
-        plant=plant,
-        reference=ref,
-        load=LoadSchedule(tuple(x.load.events), x.load.mode),
-        dt=x.dt,
-        substeps=x.substeps,
-        seed=x.seed,
-    )
+    return DDArmSimulation(name=name, controller=kind, values=values, reference=ref,
+                           load=LoadSchedule(tuple(x.load.events)), dt=x.dt,
+                           seed=x.seed)  # fmt: skip

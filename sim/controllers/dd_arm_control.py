@@ -24,7 +24,11 @@ backward-difference velocities, and return the torque before the motor limits.
        err = d sigma + sigma_d  (= G (Z - N), (40); sigma_d by backward difference)
        dw_1j = eta_1 K_p err o_j,  dw_2j = eta_2 K_v err o_j,
        dw_jl = eta_h err (K_p w_1j + K_v w_2j) g'(net_j) v_l,  g' = -(1 - g^2) / 2.
-   [A] an output held at its clamp is not pushed further out (its update is skipped).
+   [A] not in the paper, switchable (``clamp_guard``, controller.clamp_guard): an output
+   held at its clamp is not pushed further out (its update is skipped).
+
+The kernel of sim/systems/dd_arm.py calls ``computed_torque`` for the whole arm and
+``fuzzy_ct_joint`` / ``smnn_joint`` per joint, once per sample.
 """
 
 from __future__ import annotations
@@ -41,20 +45,25 @@ N_INPUT = 3  # [P] position, velocity, position error
 
 @njit(cache=True, error_model="numpy")
 def computed_torque(
-    links_hat, arm_hat, d1, a2, g, b_hat, Lf_hat, q, v, qr, vr, ar, Kp, Kv, acc_c, tau, w
-) -> None:
+    links_hat, arm_hat, d1, a2, g, b_hat, Lf_hat, friction_comp, q, v, qr, vr, ar, Kp, Kv,
+    acc_c, tau, w,
+) -> None:  # fmt: skip
     """CT (6)-(7) with the measured-friction model (10) on the controller's model.
 
     links_hat (3, 10), arm_hat (3,): the controller's (inexact) model, sim/plants/dd_arm.py
-    layout; b_hat, Lf_hat : (3,) friction (10) [N m s/rad, N m]; q, v : (3,) measured;
-    qr, vr, ar : (3,) reference; Kp [1/s^2], Kv [1/s] : (3,); acc_c (3,) out: th_dd_C;
-    tau (3,) out [N m]; w : rnea scratch.
+    layout; b_hat, Lf_hat : (3,) friction (10) [N m s/rad, N m]; friction_comp: add
+    F_hat (off: the rigid-body part only); q, v : (3,) measured; qr, vr, ar : (3,)
+    reference; Kp [1/s^2], Kv [1/s] : (3,); acc_c (3,) out: th_dd_C; tau (3,) out [N m];
+    w : rnea scratch.
     """
     for k in range(3):
         acc_c[k] = Kp[k] * (qr[k] - q[k]) + Kv[k] * (vr[k] - v[k]) + ar[k]
     rnea(links_hat, arm_hat, d1, a2, g, q, v, acc_c, tau, w)
     for k in range(3):
         tau[k] += b_hat[k] * v[k] + Lf_hat[k] * np.sign(v[k])
+    if not friction_comp:  # removed again rather than never added: the same numbers as before
+        for k in range(3):
+            tau[k] -= b_hat[k] * v[k] + Lf_hat[k] * np.sign(v[k])
 
 
 @njit(cache=True, error_model="numpy")
@@ -111,6 +120,7 @@ def smnn_joint(
     N2_max,
     learn,
     nn_on,
+    clamp_guard,
     vin,
     o,
     N,
@@ -121,7 +131,9 @@ def smnn_joint(
     (55); Wh : (5, 3) hidden weights, Wo : (2, 5) output weights, updated in place when
     ``learn``; eta1, eta2, eta_h: rates of output neurons 1, 2 and the hidden layer;
     N1_max [rad/s], N2_max [rad/s^2]: output clamps [P/A]; nn_on False gives N = 0
-    (plain continuous SM); vin (3,), o (5,), N (2,) scratch / out (N = clipped outputs).
+    (plain continuous SM); clamp_guard [A]: skip an output's update that would push it
+    further past its clamp (off: plain backpropagation, as printed); vin (3,), o (5,),
+    N (2,) scratch / out (N = clipped outputs).
     """
     vin[0] = q
     vin[1] = v
@@ -147,8 +159,10 @@ def smnn_joint(
         g1 = Kp * err
         g2 = Kv * err
         # [A] skip an output update that would push a clamped output further out.
-        up1 = not ((raw1 >= N1_max and g1 > 0.0) or (raw1 <= -N1_max and g1 < 0.0))
-        up2 = not ((raw2 >= N2_max and g2 > 0.0) or (raw2 <= -N2_max and g2 < 0.0))
+        up1 = not (clamp_guard and ((raw1 >= N1_max and g1 > 0.0) or
+                                    (raw1 <= -N1_max and g1 < 0.0)))  # fmt: skip
+        up2 = not (clamp_guard and ((raw2 >= N2_max and g2 > 0.0) or
+                                    (raw2 <= -N2_max and g2 < 0.0)))  # fmt: skip
         for j in range(N_HIDDEN):
             back = 0.0
             if up1:
@@ -164,3 +178,18 @@ def smnn_joint(
             if up2:
                 Wo[1, j] += eta2 * g2 * o[j]
     return T
+
+
+@njit(cache=True)
+def max_abs_weight(P, Wh, Wo):
+    """The largest |entry| of the adaptive parameters: the FLS consequents P (3, 15) and
+    the NN weights Wh (3, 5, 3), Wo (3, 2, 5) (a divergence check)."""
+    wmax = 0.0
+    for j in range(3):
+        for r in range(P.shape[1]):
+            wmax = max(wmax, abs(P[j, r]))
+        for a in range(N_HIDDEN):
+            for b in range(N_INPUT):
+                wmax = max(wmax, abs(Wh[j, a, b]))
+            wmax = max(wmax, abs(Wo[j, 0, a]), abs(Wo[j, 1, a]))
+    return wmax

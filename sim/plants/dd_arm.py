@@ -31,10 +31,13 @@ Kernel layouts (float64):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
+
+from sim.linalg import Y_TO_Z, cross, rotation_y, rotation_z, translation
+from sim.simulate import Body
 
 G0 = 9.81  # [m/s^2] SPEC 0
 PEDESTAL = 0.5  # [m] height of joint 1 above the floor [A]
@@ -82,15 +85,11 @@ class DDArmParams:
         return L
 
     def perturbed(
-        self,
-        m2: float = 0.85,
-        c2: float = 0.90,
-        m3: float = 0.85,
-        I2: float = 0.8,
-        armature: float = 0.5,
+        self, m2: float, c2: float, m3: float, I2: float, armature: float
     ) -> DDArmParams:
         """The CT controller's "inaccurate Lagrangian model" [A] (SPEC 4(b).1): link-2
-        mass, COM and inertia and link-3 mass scaled, rotor inertias scaled."""
+        mass, COM and inertia and link-3 mass scaled, rotor inertias scaled (the paper's
+        scales are the ``controller.*_scale`` specs of sim/systems/dd_arm.py)."""
         m = (self.m[0], self.m[1] * m2, self.m[2] * m3)
         com = (self.com_x[0], self.com_x[1] * c2, self.com_x[2])
         i2 = self.inertia[1]
@@ -101,17 +100,6 @@ class DDArmParams:
 
     def armature_array(self) -> np.ndarray:
         return np.array(self.armature, dtype=np.float64)
-
-
-@dataclass(frozen=True)
-class DDFriction:
-    """Measured friction (10) [P]: viscous b [N m s/rad] and Coulomb L_f [N m]."""
-
-    b: np.ndarray = field(default_factory=lambda: np.array([1.04, 4.05, 0.35]))
-    Lf: np.ndarray = field(default_factory=lambda: np.array([3.38, 3.30, 2.06]))
-
-
-TORQUE_LIMIT = np.array([220.0, 160.0, 60.0])  # [N m] motor limits [P]
 
 
 # -- pinocchio reference model ---------------------------------------------------------
@@ -186,14 +174,6 @@ def _rot(axis, c, s, v, out):
         out[2] = -s * v[0] + c * v[2]
 
 
-@njit(cache=True, inline="always")
-def _cross(a, b, out):
-    x = a[1] * b[2] - a[2] * b[1]
-    y = a[2] * b[0] - a[0] * b[2]
-    z = a[0] * b[1] - a[1] * b[0]
-    out[0], out[1], out[2] = x, y, z
-
-
 @njit(cache=True, error_model="numpy")
 def rnea(links, arm, d1, a2, g, q, v, a, tau, w):
     """Inverse dynamics tau = M(q) a + h(q, v) + g * G1(q) of (1), friction excluded.
@@ -223,9 +203,9 @@ def rnea(links, arm, d1, a2, g, q, v, a, tau, w):
         sn[i] = np.sin(q[i])
         p = pvec[i]
         # origin acceleration in the parent frame, then rotate into frame i
-        _cross(pdo, p, t2)
-        _cross(po, p, t3)
-        _cross(po, t3, t4)
+        cross(pdo, p, t2)
+        cross(po, p, t3)
+        cross(po, t3, t4)
         for k in range(3):
             t1[k] = pa[k] + t2[k] + t4[k]
         _rot_t(ax, cs[i], sn[i], t1, acc[i])
@@ -236,7 +216,7 @@ def rnea(links, arm, d1, a2, g, q, v, a, tau, w):
         t2[1] = 0.0
         t2[2] = 0.0
         t2[ax] = v[i]
-        _cross(om[i], t2, t3)
+        cross(om[i], t2, t3)
         for k in range(3):
             dom[i, k] += t3[k]
         om[i, ax] += v[i]
@@ -251,9 +231,9 @@ def rnea(links, arm, d1, a2, g, q, v, a, tau, w):
         Ixx, Iyy, Izz = links[i, 4], links[i, 5], links[i, 6]
         Ixy, Ixz, Iyz = links[i, 7], links[i, 8], links[i, 9]
         # COM acceleration
-        _cross(dom[i], c, t2)
-        _cross(om[i], c, t3)
-        _cross(om[i], t3, t4)
+        cross(dom[i], c, t2)
+        cross(om[i], c, t3)
+        cross(om[i], t3, t4)
         for k in range(3):
             F[i, k] = m * (acc[i, k] + t2[k] + t4[k])
         o = om[i]
@@ -261,13 +241,13 @@ def rnea(links, arm, d1, a2, g, q, v, a, tau, w):
         Iw1 = Ixy * o[0] + Iyy * o[1] + Iyz * o[2]
         Iw2 = Ixz * o[0] + Iyz * o[1] + Izz * o[2]
         t3[0], t3[1], t3[2] = Iw0, Iw1, Iw2
-        _cross(o, t3, t4)
+        cross(o, t3, t4)
         dd = dom[i]
         N[i, 0] = Ixx * dd[0] + Ixy * dd[1] + Ixz * dd[2] + t4[0]
         N[i, 1] = Ixy * dd[0] + Iyy * dd[1] + Iyz * dd[2] + t4[1]
         N[i, 2] = Ixz * dd[0] + Iyz * dd[1] + Izz * dd[2] + t4[2]
         # moment about the frame origin
-        _cross(c, F[i], t2)
+        cross(c, F[i], t2)
         for k in range(3):
             N[i, k] += t2[k]
     for i in range(2, -1, -1):
@@ -275,7 +255,7 @@ def rnea(links, arm, d1, a2, g, q, v, a, tau, w):
             ax = 1  # child joints 2, 3 both rotate about y
             _rot(ax, cs[i + 1], sn[i + 1], F[i + 1], t2)
             _rot(ax, cs[i + 1], sn[i + 1], N[i + 1], t3)
-            _cross(pvec[i + 1], t2, t4)
+            cross(pvec[i + 1], t2, t4)
             for k in range(3):
                 F[i, k] += t2[k]
                 N[i, k] += t3[k] + t4[k]
@@ -318,23 +298,10 @@ def tip_position(d1, a2, a3, q, out):
 def frames(params: DDArmParams, q: np.ndarray) -> list[np.ndarray]:
     """World transforms (4, 4) of joint frames 1, 2, 3 and the tip at q (numpy)."""
 
-    def rz(t):
-        c, s = np.cos(t), np.sin(t)
-        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
-
-    def ry(t):
-        c, s = np.cos(t), np.sin(t)
-        return np.array([[c, 0, s, 0], [0, 1.0, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1.0]])
-
-    def tr(x, y, z):
-        T = np.eye(4)
-        T[:3, 3] = (x, y, z)
-        return T
-
-    T1 = tr(0, 0, PEDESTAL) @ rz(q[0])
-    T2 = T1 @ tr(0, 0, params.d1) @ ry(q[1])
-    T3 = T2 @ tr(params.a2, 0, 0) @ ry(q[2])
-    return [T1, T2, T3, T3 @ tr(params.a3, 0, 0)]
+    T1 = translation(0, 0, PEDESTAL) @ rotation_z(q[0])
+    T2 = T1 @ translation(0, 0, params.d1) @ rotation_y(q[1])
+    T3 = T2 @ translation(params.a2) @ rotation_y(q[2])
+    return [T1, T2, T3, T3 @ translation(params.a3)]
 
 
 def dynamics_terms(params: DDArmParams, q, v, load_mass=0.0, r_load=0.15):
@@ -351,3 +318,58 @@ def dynamics_terms(params: DDArmParams, q, v, load_mass=0.0, r_load=0.15):
     G = np.empty(3)
     rnea(L, arm, params.d1, params.a2, params.g, q, np.zeros(3), np.zeros(3), G, w)
     return M, nle, G
+
+
+# -- 3D view -----------------------------------------------------------------------------
+_HIDDEN_Z = -10.0  # [m] where a released load is parked, far below the floor
+
+
+def tip_line(params: DDArmParams, q_start: np.ndarray, move: np.ndarray,
+             n: int = 40) -> tuple[tuple[float, float, float], ...]:  # fmt: skip
+    """World points of the tip along the joint-space line q_start + s move, s in [0, 1]
+    (the path of a point-to-point move, drawn on the view)."""
+    s = np.linspace(0.0, 1.0, n)
+    qs = np.asarray(q_start)[None, :] + s[:, None] * np.asarray(move)[None, :]
+    tips = [frames(params, q)[3][:3, 3] for q in qs]
+    return tuple((float(p[0]), float(p[1]), float(p[2])) for p in tips)
+
+
+def arm_bodies(params: DDArmParams, path: tuple[tuple[float, float, float], ...]) -> list[Body]:
+    """Pedestal, motors, links, the load box, the tip (with a trail), the reference tip
+    and the tip ``path`` of the moves (``tip_line``)."""
+    p = params
+    return [
+        Body("pedestal", "box", (0.35, 0.35, PEDESTAL), 0x555B66),
+        Body("motor1", "cylinder", (0.16, 0.12), 0x1F2937),
+        Body("column", "cylinder", (0.07, p.d1), 0x3B82F6),
+        Body("motor2", "cylinder", (0.13, 0.16), 0x1F2937),
+        Body("upper_arm", "box", (p.a2, 0.08, 0.08), 0x3B82F6),
+        Body("motor3", "cylinder", (0.09, 0.12), 0x1F2937),
+        Body("forearm", "box", (p.a3, 0.06, 0.06), 0xF59E0B),
+        Body("load", "box", (0.12, 0.12, 0.12), 0xDC2626),
+        Body("tip", "sphere", (0.03,), 0x10B981, trail=True),
+        Body("tip_ref", "sphere", (0.025,), 0xA3A3A3, opacity=0.5),
+        Body("tip_path", "line", (), 0x9CA3AF, points=path),
+    ]
+
+
+def arm_poses(params: DDArmParams, q: np.ndarray, q_r: np.ndarray, loaded: bool,
+              r_load: float) -> np.ndarray:  # fmt: skip
+    """(11, 4, 4) world poses of ``arm_bodies``: the load box hangs under the forearm at
+    r_load [m] while attached and is parked at z = -10 m otherwise; tip_ref sits at
+    FK(q_r).  meshcat cylinders lie along their local y axis (Y_TO_Z turns it into z)."""
+    p = params
+    T1, T2, T3, Tt = frames(p, q)
+    poses = np.empty((11, 4, 4))
+    poses[0] = translation(0.0, 0.0, PEDESTAL / 2)
+    poses[1] = T1 @ translation(0, 0, 0.06) @ Y_TO_Z
+    poses[2] = T1 @ translation(0, 0, p.d1 / 2) @ Y_TO_Z
+    poses[3] = T2  # joint-2 axis is y: the cylinder's own axis
+    poses[4] = T2 @ translation(p.a2 / 2)
+    poses[5] = T3
+    poses[6] = T3 @ translation(p.a3 / 2)
+    poses[7] = T3 @ translation(r_load, 0, -0.09) if loaded else translation(0, 0, _HIDDEN_Z)
+    poses[8] = Tt
+    poses[9] = translation(*frames(p, q_r)[3][:3, 3])
+    poses[10] = np.eye(4)
+    return poses
