@@ -33,12 +33,12 @@ import sim.controllers.unicycle_control as ctrl_mod  # noqa: E402
 import sim.plants.unicycle as plant_mod  # noqa: E402
 import sim.systems.unicycle as sys_mod  # noqa: E402
 from sim.simulate import run  # noqa: E402
-from sim.systems.unicycle import UnicycleControllerConfig, UnicycleSimulation  # noqa: E402
+from sim.systems.unicycle import UnicycleSimulation  # noqa: E402
 
 READY_SNIPPET = """
 import time; t0 = time.perf_counter()
 from sim.systems.unicycle import UnicycleSimulation
-s = UnicycleSimulation("ansmc"); s.step(1)
+s = UnicycleSimulation("ansmc", controller="ansmc"); s.step(1)
 print(time.perf_counter() - t0)
 """
 
@@ -60,7 +60,7 @@ def interpreted():
 
 
 def _make(kind, dt=0.01):
-    return UnicycleSimulation(kind, controller=UnicycleControllerConfig(kind=kind), dt=dt)
+    return UnicycleSimulation(kind, controller=kind, dt=dt)
 
 
 def _best_of(fn, repeats):

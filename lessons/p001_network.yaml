@@ -40,6 +40,14 @@ steps:
       lesson starts at 5. Try 2 and reset: the error settles higher (about 7.4 mm per lap
       against 5.6 mm). Faster learning helps up to a point: 20 settles near 4.6 mm, but
       at 30 the first lap is worse again, as the network chases the approach transient.
+  - title: "6. Learning while a command saturates"
+    text: |
+      The lab pauses (51)-(54) at samples where a command hits its limit: an addition the
+      paper does not have (it does not treat saturation). Switch **freeze while saturated**
+      off and reset to run the paper's laws at every sample: on the approach the network
+      also learns the gap between the command asked for and the one applied, its weights
+      grow about three times larger and the first lap's error rises from about 14 to
+      18 mm; the later laps are nearly the same.
 experiment:
   system: unicycle
   plant: {robot: pioneer_2dx_4kg}
@@ -77,6 +85,12 @@ controls:
       - {value: pioneer_2dx_4kg, label: "Pioneer 2DX + 4 kg (the paper)"}
       - {value: pioneer_2dx, label: "Pioneer 2DX (= the controller's model)"}
       - {value: pioneer_3dx, label: "Pioneer 3DX"}
+  - id: freeze
+    label: Freeze while saturated
+    path: controller.freeze_when_saturated
+    target: ansmc
+    widget: toggle
+    help: "not in the paper: off runs (51)-(54) at every sample"
   - id: lambda_w
     label: "Learning rate lambda_w"
     path: controller.lambda_w

@@ -30,9 +30,12 @@ steps:
         and a five-unit RBF network $v_N$ that learns what the model gets wrong.
   - title: "3. Watch the error norm (Fig. 5)"
     text: |
-      After the first lap the order settles: FLC highest, Martins a little lower,
-      ANSMC far below both. Over the 150 s the mean $\|e\|$ is about 39 mm (FLC),
-      39 mm (Martins) and 7 mm (ANSMC).
+      After the first lap the ANSMC is far below both others. Over the 150 s the mean
+      $\|e\|$ is about 39.3 mm (FLC), 38.7 mm (Martins) and 7 mm (ANSMC). FLC and
+      Martins are within a few per cent of each other, and that order is not robust:
+      start the robot a little elsewhere and it can flip, and from a start heading just
+      below zero Martins' estimate winds up while $\omega_{ref}$ saturates and it ends
+      far worse than FLC. Only the ANSMC's lead holds in every case the lab tried.
   - title: "4. Switch the slip off"
     text: |
       Toggle **wheel slip** off. Every controller improves, Martins most (it can now

@@ -33,13 +33,17 @@ Output y = [x_p, y_p] has relative degree 2 in each channel (SPEC 2(a), eq. (58)
     det B = a / (th1 th2) != 0   (Assumption 4 of the paper).
 
 Pinocchio is not used (SPEC 2(f)): the model is phenomenological (theta lumps motor,
-PD-loop and mass properties), with no multibody part.
+PD-loop and mass properties), with no multibody part.  The 3D view of the robot is
+``unicycle_bodies`` (what is drawn) and ``unicycle_poses`` (where, from the state).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from sim.linalg import rotation_z, translation
+from sim.simulate import Body
 
 #: Identified parameters theta = [th1 .. th6] of Table 1 [P]; units th1, th2 [s],
 #: th3 [s m/rad^2], th4, th6 [-], th5 [s/m].
@@ -142,3 +146,57 @@ def drift_and_gain(x, theta, a, A, B):
 def axle_pose(x: np.ndarray, a: float = A_POI) -> tuple[float, float, float]:
     """(x, y, psi) of the axle midpoint [m, m, rad]: the point of interest minus a ahead."""
     return x[0] - a * np.cos(x[2]), x[1] - a * np.sin(x[2]), x[2]
+
+
+# -- 3D view -----------------------------------------------------------------------------
+# Pioneer 2DX-like geometry [m] (drawing only): 44 x 33 cm red body, 19 cm wheels.
+_WHEEL_R, _WHEEL_W, _TRACK = 0.095, 0.05, 0.38
+_BODY = (0.44, 0.33, 0.16)
+_BODY_Z = 0.07 + _BODY[2] / 2  # the body's underside clears the floor by 7 cm
+_BODY_BACK = 0.06  # the body's centre sits behind the wheel axle
+_CASTOR_R, _CASTOR_BACK = 0.035, 0.20
+PATH_HEIGHT = 0.005  # [m] the reference path is drawn just above the floor
+
+
+def unicycle_bodies(path: np.ndarray) -> list[Body]:
+    """Chassis, deck, wheels, castor, the point of interest (with a trail), the desired
+    point and the reference ``path`` (N, 2) [m] drawn on the floor."""
+    points = tuple((float(a), float(b), PATH_HEIGHT) for a, b in path)
+    return [
+        Body("chassis", "box", _BODY, 0xC62828),
+        Body("deck", "box", (0.30, 0.26, 0.02), 0x212121),
+        Body("wheel_left", "cylinder", (_WHEEL_R, _WHEEL_W), 0x1A1A1A),
+        Body("wheel_right", "cylinder", (_WHEEL_R, _WHEEL_W), 0x1A1A1A),
+        Body("castor", "sphere", (_CASTOR_R,), 0x9E9E9E),
+        Body("point_of_interest", "sphere", (0.025,), 0xFDD835, trail=True),
+        Body("desired_point", "sphere", (0.04,), 0x2E7D32, opacity=0.8),
+        Body("reference_path", "line", (), 0x1565C0, points=points),
+    ]
+
+
+def _frame(x: float, y: float, z: float, psi: float) -> np.ndarray:
+    return translation(x, y, z) @ rotation_z(psi)
+
+
+def unicycle_poses(x: np.ndarray, a: float, y_ref: np.ndarray) -> np.ndarray:
+    """(8, 4, 4) world transforms of ``unicycle_bodies`` for state x (5,), a [m] and the
+    desired point y_ref (2,) [m]: the axle midpoint lies a behind the point of interest;
+    meshcat cylinders lie along their local y axis, which is the robot's axle direction,
+    so the wheels need only the heading."""
+    ax, ay, psi = axle_pose(x, a)
+    psi = float(psi)
+    c, s = np.cos(psi), np.sin(psi)
+
+    def along(d_fwd: float, d_left: float, z: float) -> np.ndarray:
+        return _frame(ax + d_fwd * c - d_left * s, ay + d_fwd * s + d_left * c, z, psi)
+
+    poses = np.empty((8, 4, 4))
+    poses[0] = along(-_BODY_BACK, 0.0, _BODY_Z)
+    poses[1] = along(-_BODY_BACK, 0.0, _BODY_Z + _BODY[2] / 2 + 0.01)
+    poses[2] = along(0.0, _TRACK / 2, _WHEEL_R)
+    poses[3] = along(0.0, -_TRACK / 2, _WHEEL_R)
+    poses[4] = along(-_CASTOR_BACK, 0.0, _CASTOR_R)
+    poses[5] = _frame(float(x[0]), float(x[1]), 0.05, psi)
+    poses[6] = _frame(float(y_ref[0]), float(y_ref[1]), 0.04, 0.0)
+    poses[7] = np.eye(4)
+    return poses
