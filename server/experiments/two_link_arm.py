@@ -81,6 +81,16 @@ class PDController(TableModel):
     Kv: Vec2 = table_field(ARM, "controller.Kv")
 
 
+class PIDController(TableModel):
+    """PID on the filtered error, tau = Kv r + Ki integral(e) [A: not in paper 000]."""
+
+    TABLE, PREFIX = ARM, "controller"
+    kind: Literal["pid"]
+    Lambda: Vec2 = table_field(ARM, "controller.Lambda")
+    Kv: Vec2 = table_field(ARM, "controller.Kv")
+    Ki: Vec2 = table_field(ARM, "controller.Ki")
+
+
 class NNController(TableModel):
     """Standard (jump_nodes: 0, fast_bias: false) or augmented NN controller of paper 000,
     (6.18)-(6.29)."""
@@ -106,7 +116,9 @@ class NNController(TableModel):
     Zb: float = table_field(ARM, "controller.Zb")
 
 
-ArmController = Annotated[PDController | NNController, Field(discriminator="kind")]
+ArmController = Annotated[
+    PDController | PIDController | NNController, Field(discriminator="kind")
+]
 
 
 class StepReference(Strict):

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from sim.approximators.jump_basis import BASIS_IDS, MAX_JUMP_NODES, jump_layer_size, jump_slot
-from sim.controllers.filtered_error import filtered_error
+from sim.controllers.filtered_error import add_integral_action, filtered_error
 from sim.controllers.nn_friction import nn_control, nn_input
 from sim.friction import MODEL_IDS, PARAMETER_NAMES, friction_magnitude, set_valued_velocity_update
 from sim.linalg import frobenius
@@ -56,7 +56,8 @@ from sim.simulate import (
 _PAPER_FRICTION = ((35.0, 1.1, 0.9, 50.0, 65.0), (38.0, 1.0, 0.95, 55.0, 60.0))
 _FRICTION_UNITS = {"alpha0": "N m", "alpha1": "N m", "alpha2": "N m", "beta1": "s/rad",
                    "beta2": "s/rad"}  # fmt: skip
-_NN = ("nn",)  # specs of the network only (the PD controller has Lambda and Kv)
+_NN = ("nn",)  # specs of the network only (PD and PID have Lambda and Kv)
+KINDS = {"pd": 0, "nn": 1, "pid": 2}  # controller kinds, as the kernel's kind slot holds them
 
 
 def _choices(ids: dict[str, int]) -> tuple[str, ...]:
@@ -84,6 +85,8 @@ TABLE = Table("two_link_arm", [
          doc="filtered-error gain Lambda (2.6)"),
     Spec("controller.Kv", 20.0, kind="vector", width=2, lo=0.0, hi=1e4, unit="N m s/rad",
          doc="PD gain Kv (2.10)"),
+    Spec("controller.Ki", 50.0, kind="vector", width=2, lo=0.0, hi=1e5, unit="N m/(rad s)",
+         controllers=("pid",), doc="integral gain Ki of PID [A: not in paper 000]"),
     Spec("controller.hidden", 10, kind="int", lo=1, hi=100, controllers=_NN,
          doc="sigmoid hidden units L (a change re-draws V1 and zeroes W1)"),
     Spec("controller.S", 10.0, lo=0.0, hi=1e6, controllers=_NN, doc="learning rate S of W1 (6.27)"),
@@ -112,6 +115,7 @@ LAYOUT = VectorLayout(TABLE, [
     "controller.left_continuous", "controller.S", "controller.T", "controller.E",
     "controller.k", "controller.robust", "controller.Kz", "controller.Zb",
     "controller.Lambda", "controller.Kv", "friction.model", "controller.fast_bias",
+    "controller.Ki",
 ])  # fmt: skip
 _O = LAYOUT.offset
 _P_NJUMP, _P_TWO, _P_BASIS = _O["controller.jump_nodes"], _O["controller.two_sided"], \
@@ -121,9 +125,10 @@ _P_LEFT, _P_S, _P_T, _P_E = _O["controller.left_continuous"], _O["controller.S"]
 _P_K, _P_ROB, _P_KZ, _P_ZB = _O["controller.k"], _O["controller.robust"], _O["controller.Kz"], \
     _O["controller.Zb"]  # fmt: skip
 _P_LAM, _P_KV, _P_FMODEL = _O["controller.Lambda"], _O["controller.Kv"], _O["friction.model"]
-_P_BIAS = _O["controller.fast_bias"]
-_P_KIND = LAYOUT.size  # one more slot: 1.0 for the NN, 0.0 for PD (not a parameter)
+_P_BIAS, _P_KI = _O["controller.fast_bias"], _O["controller.Ki"]
+_P_KIND = LAYOUT.size  # one more slot: the controller kind of KINDS (not a parameter)
 _N_P = LAYOUT.size + 1
+KIND_NN, KIND_PID = float(KINDS["nn"]), float(KINDS["pid"])
 
 MAX_SPEED = 200.0  # [rad/s] far beyond any physical motion of this arm
 MAX_WEIGHT_NORM = 1e5
@@ -174,6 +179,7 @@ def _advance_kernel(
     q,
     v,
     status,
+    e_int,
     V1,
     W1,
     W2,
@@ -210,7 +216,9 @@ def _advance_kernel(
     wi = np.empty((2, nq), dtype=np.int64)
     lam = p[_P_LAM : _P_LAM + 2]
     kv = p[_P_KV : _P_KV + 2]
-    use_nn = p[_P_KIND] > 0.5
+    ki = p[_P_KI : _P_KI + 2]
+    use_nn = p[_P_KIND] == KIND_NN
+    use_pid = p[_P_KIND] == KIND_PID
     n_jump = int(p[_P_NJUMP])
     fmodel = int(p[_P_FMODEL])
     for i in range(n):
@@ -251,6 +259,8 @@ def _advance_kernel(
             )
         for j in range(nq):
             tau[j] = f_hat[j] + kv[j] * r[j] - v_rob[j]
+        if use_pid:
+            add_integral_action(ki, e, dt, e_int, tau)
         # Plant: free velocity, then the exact set-valued friction update.
         mass_matrix(plant, q, M)
         coriolis_matrix(plant, q, v, Vm)
@@ -339,8 +349,9 @@ class ArmFrictionSimulation(Simulation):
         qdot0: np.ndarray | None = None,
     ) -> None:
         super().__init__(name, dt, seed)
-        if controller not in ("pd", "nn"):
-            raise ParameterError(f"controller.kind: expected pd or nn, got {controller!r}")
+        if controller not in KINDS:
+            raise ParameterError(f"controller.kind: expected one of {', '.join(KINDS)}, "
+                                 f"got {controller!r}")  # fmt: skip
         self.kind = controller
         self.values = TABLE.resolve(dict(values or {}))
         v = self.values
@@ -352,11 +363,11 @@ class ArmFrictionSimulation(Simulation):
         self._plant_arr = self.plant.as_array()
         self._fric = np.array([[v[f"friction.joint{j + 1}.{n}"] for n in PARAMETER_NAMES]
                                for j in range(2)])  # fmt: skip
-        if controller == "pd":  # PD: the network is off and has no nodes
+        if controller != "nn":  # PD, PID: the network is off and has no nodes
             v = {**v, "controller.jump_nodes": 0, "controller.fast_bias": False}
         self._p = np.zeros(_N_P)
         self._p[: LAYOUT.size] = LAYOUT.pack(v)
-        self._p[_P_KIND] = 1.0 if controller == "nn" else 0.0
+        self._p[_P_KIND] = KINDS[controller]
         self._hidden = int(v["controller.hidden"])
         self._define_signals(SIGNALS)
         self._register_parameters()
@@ -373,6 +384,7 @@ class ArmFrictionSimulation(Simulation):
         self.q = np.zeros(2) if q0 is None else np.array(q0, dtype=np.float64)
         self.qdot = np.zeros(2) if qdot0 is None else np.array(qdot0, dtype=np.float64)
         self._status = np.zeros(2, dtype=np.int64)
+        self._e_int = np.zeros(2)  # PID's integral of e [rad s]
         self._init_weights()
 
     def _init_weights(self) -> None:
@@ -400,6 +412,7 @@ class ArmFrictionSimulation(Simulation):
             self.q,
             self.qdot,
             self._status,
+            self._e_int,
             self.V1,
             self.W1,
             self.W2,
@@ -408,7 +421,8 @@ class ArmFrictionSimulation(Simulation):
         return int(k), int(reason)
 
     def to_lower(self) -> str:
-        return "the learning rates S, T and E" if self.kind == "nn" else "the gain Kv"
+        return {"nn": "the learning rates S, T and E", "pd": "the gain Kv",
+                "pid": "the gains Kv and Ki"}[self.kind]  # fmt: skip
 
     # -- parameters -----------------------------------------------------------------
     def _register_parameters(self) -> None:

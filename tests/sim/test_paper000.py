@@ -58,6 +58,24 @@ def test_sinusoid_whole_run_ordering(lessons_dir, seed):
     assert np.all(pd > std) and np.all(std > aug), f"PD {pd}, standard {std}, augmented {aug}"
 
 
+def test_pid_removes_the_offset_but_hunts(lessons_dir):
+    """The PID lesson (an addition to paper 000): over the 30 s step PID's RMS error is
+    below half of PD's on both joints (measured 0.28/0.15 vs 1.0/0.58 rad), but on the
+    last 10 s joint 1 still misses by more than 20x the augmented NN's error (measured
+    0.13 rad vs 0.3-0.9 mrad on seeds 0-4) and crosses the target at least once
+    (stick-slip hunting). PD and PID have no random part; the NN is checked on 5 seeds."""
+    tail = 10_000  # the last 10 s at dt = 1 ms
+    for seed in range(5):
+        lesson = load_lesson(lessons_dir / "p000_pid.yaml", overrides=[f"experiment.seed={seed}"])
+        e = {n: r.signals["e"] for n, r in run_headless(lesson.experiment).items()}
+        rms = {n: np.sqrt(np.mean(x**2, axis=0)) for n, x in e.items()}
+        tail_rms = {n: np.sqrt(np.mean(x[-tail:] ** 2, axis=0)) for n, x in e.items()}
+        assert np.all(rms["pid"] < 0.5 * rms["pd"]), f"seed {seed}: PID {rms['pid']}, PD {rms['pd']}"
+        assert tail_rms["pid"][0] > 20 * tail_rms["augmented_nn"][0], (seed, tail_rms)
+        crossings = np.count_nonzero(np.diff(np.sign(e["pid"][-tail:, 0])))
+        assert crossings >= 1, f"seed {seed}: PID joint 1 did not cross the target (no hunting)"
+
+
 def test_same_seed_is_bit_identical_and_seeds_differ():
     def q_of(seed):
         return run(ArmFrictionSimulation("nn", seed=seed), 2.0).signals["q"]
