@@ -70,7 +70,7 @@ def test_pid_removes_the_offset_but_hunts(lessons_dir):
         e = {n: r.signals["e"] for n, r in run_headless(lesson.experiment).items()}
         rms = {n: np.sqrt(np.mean(x**2, axis=0)) for n, x in e.items()}
         tail_rms = {n: np.sqrt(np.mean(x[-tail:] ** 2, axis=0)) for n, x in e.items()}
-        assert np.all(rms["pid"] < 0.5 * rms["pd"]), f"seed {seed}: PID {rms['pid']}, PD {rms['pd']}"
+        assert np.all(rms["pid"] < 0.5 * rms["pd"]), (seed, rms)
         assert tail_rms["pid"][0] > 20 * tail_rms["augmented_nn"][0], (seed, tail_rms)
         crossings = np.count_nonzero(np.diff(np.sign(e["pid"][-tail:, 0])))
         assert crossings >= 1, f"seed {seed}: PID joint 1 did not cross the target (no hunting)"
