@@ -165,55 +165,21 @@ STOPS = {
 
 # nogil: the server steps sessions on worker threads, which then really run in parallel.
 @njit(cache=True, error_model="numpy", nogil=True)
-def _advance_kernel(
-    n,
-    k0,
-    dt,
-    plant,
-    fric,
-    p,
-    qd_blk,
-    qdd_blk,
-    qddd_blk,
-    taud_blk,
-    q,
-    v,
-    status,
-    e_int,
-    V1,
-    W1,
-    W2,
-    out,
-):
+def _advance_kernel(n, k0, dt, plant, fric, p, qd_blk, qdd_blk, qddd_blk, taud_blk, q, v,
+                    status, e_int, V1, W1, W2, out):  # fmt: skip
     """Advance the loop n steps from step index k0; returns (steps done, reason)."""
     nq = 2
     L = V1.shape[1]
-    rows2 = W2.shape[0]
-    M = np.empty((2, 2))
-    Minv = np.empty((2, 2))
-    Vm = np.empty((2, 2))
-    G = np.empty(2)
-    e = np.empty(nq)
-    edot = np.empty(nq)
-    r = np.empty(nq)
-    tau = np.empty(nq)
-    f_hat = np.zeros(nq)
-    f_jump = np.zeros(nq)
-    v_rob = np.zeros(nq)
-    x_bar = np.empty(V1.shape[0])
-    z = np.empty(L)
-    s = np.empty(L)
-    s_bar = np.empty(L + 1)
-    phi_bar = np.zeros(rows2)
-    g = np.empty(L)
+    # Scratch, allocated once per call: the loop itself allocates nothing.
+    M, Minv, Vm, wf = np.empty((2, 2)), np.empty((2, 2)), np.empty((2, 2)), np.empty((6, 2))
+    G, e, edot, r, tau = np.empty(2), np.empty(2), np.empty(2), np.empty(2), np.empty(2)
+    f_hat, f_jump, v_rob = np.zeros(2), np.zeros(2), np.zeros(2)
+    v_free, v_new, bound, impulse = np.empty(2), np.empty(2), np.empty(2), np.empty(2)
+    wi = np.empty((2, 2), dtype=np.int64)
+    x_bar, phi_bar = np.empty(V1.shape[0]), np.zeros(W2.shape[0])
+    z, s, g, s_bar = np.empty(L), np.empty(L), np.empty(L), np.empty(L + 1)
     norms = np.empty(3)
     norms[0], norms[1], norms[2] = frobenius(W1), frobenius(W2), frobenius(V1)
-    v_free = np.empty(nq)
-    v_new = np.empty(nq)
-    bound = np.empty(nq)
-    impulse = np.empty(nq)
-    wf = np.empty((4 + nq, nq))
-    wi = np.empty((2, nq), dtype=np.int64)
     lam = p[_P_LAM : _P_LAM + 2]
     kv = p[_P_KV : _P_KV + 2]
     ki = p[_P_KI : _P_KI + 2]
@@ -227,36 +193,10 @@ def _advance_kernel(
         filtered_error(q, v, qd, qdd, lam, e, edot, r)
         if use_nn:
             nn_input(q, v, qd, qdd, qddd_blk[i], x_bar)
-            nn_control(
-                x_bar,
-                v,
-                r,
-                V1,
-                W1,
-                W2,
-                n_jump,
-                p[_P_BIAS] > 0.5,
-                p[_P_TWO] > 0.5,
-                int(p[_P_BASIS]),
-                p[_P_LEFT] > 0.5,
-                p[_P_S],
-                p[_P_T],
-                p[_P_E],
-                p[_P_K],
-                p[_P_ROB] > 0.5,
-                p[_P_KZ],
-                p[_P_ZB],
-                dt,
-                f_hat,
-                f_jump,
-                v_rob,
-                norms,
-                z,
-                s,
-                s_bar,
-                g,
-                phi_bar,
-            )
+            nn_control(x_bar, v, r, V1, W1, W2, n_jump, p[_P_BIAS] > 0.5, p[_P_TWO] > 0.5,
+                       int(p[_P_BASIS]), p[_P_LEFT] > 0.5, p[_P_S], p[_P_T], p[_P_E], p[_P_K],
+                       p[_P_ROB] > 0.5, p[_P_KZ], p[_P_ZB], dt, f_hat, f_jump, v_rob, norms,
+                       z, s, s_bar, g, phi_bar)  # fmt: skip
         for j in range(nq):
             tau[j] = f_hat[j] + kv[j] * r[j] - v_rob[j]
         if use_pid:
@@ -398,26 +338,10 @@ class ArmFrictionSimulation(Simulation):
         t = self._times(n)
         q_d, qd_dot, qd_ddot = self.reference.evaluate(t)
         tau_d = self.disturbance.evaluate(t)
-        k, reason = _advance_kernel(
-            n,
-            self.steps_done,
-            self.dt,
-            self._plant_arr,
-            self._fric,
-            self._p,
-            np.ascontiguousarray(q_d, dtype=np.float64),
-            np.ascontiguousarray(qd_dot, dtype=np.float64),
-            np.ascontiguousarray(qd_ddot, dtype=np.float64),
-            np.ascontiguousarray(tau_d, dtype=np.float64),
-            self.q,
-            self.qdot,
-            self._status,
-            self._e_int,
-            self.V1,
-            self.W1,
-            self.W2,
-            out,
-        )
+        blocks = [np.ascontiguousarray(a, dtype=np.float64) for a in (q_d, qd_dot, qd_ddot, tau_d)]
+        k, reason = _advance_kernel(n, self.steps_done, self.dt, self._plant_arr, self._fric,
+                                    self._p, *blocks, self.q, self.qdot, self._status,
+                                    self._e_int, self.V1, self.W1, self.W2, out)  # fmt: skip
         return int(k), int(reason)
 
     def to_lower(self) -> str:
