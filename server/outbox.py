@@ -70,6 +70,7 @@ class Outbox:
                     self._frame["samples"], message["samples"], self.max_rows
                 )
                 message["poses"] = {**self._frame["poses"], **message["poses"]}
+                message["visible"] = {**self._frame["visible"], **message["visible"]}
             self._frame = message
         else:
             if message["type"] == "scene":

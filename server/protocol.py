@@ -119,6 +119,7 @@ class FrameMessage(TypedDict):
     state: PlaybackState
     speed: float
     poses: dict[str, np.ndarray]  # meshcat path -> 16 floats, column-major
+    visible: dict[str, bool]  # meshcat path -> shown, for bodies whose visibility changed
     samples: Samples
 
 

@@ -18,13 +18,15 @@ import numpy as np
 from meshcat.commands import Delete, SetObject, SetProperty
 from meshcat.path import Path
 
+from sim.linalg import Y_TO_Z
+
 ROOT = "adaptlab"
 GHOST_OPACITY = 0.35
 """Opacity of every run but the first: enough to follow, not enough to hide the first."""
 
 
 class BodyLike(Protocol):
-    """``sim.simulate.Body``: shape box (lx, ly, lz) | cylinder (radius, length along y)
+    """``sim.simulate.Body``: shape box (lx, ly, lz) | cylinder (radius, length along z)
     | sphere (radius,) | line (polyline through ``points`` (N, 3) in the body frame);
     sizes [m]; colour 0xRRGGBB; ``opacity`` in (0, 1] (optional). Read-only, as Body's
     fields are (it is frozen)."""
@@ -52,7 +54,8 @@ def _geometry(body: BodyLike) -> g.Geometry:
     if body.shape == "box":
         return g.Box(size[:3])
     if body.shape == "cylinder":
-        # meshcat (three.js) cylinders have their axis along y, as Body documents.
+        # meshcat (three.js) cylinders have their axis along y; meshcat_poses turns
+        # Body's z axis onto it.
         return g.Cylinder(height=size[1], radius=size[0])
     if body.shape == "sphere":
         return g.Sphere(size[0])
@@ -174,6 +177,18 @@ def scene_commands(runs: Mapping[str, Sequence[BodyLike]]) -> list[dict[str, Any
 def pose_paths(run: str, bodies: Sequence[BodyLike]) -> list[str]:
     """Meshcat paths of ``bodies`` of ``run``, in the order of ``sim.body_poses()``."""
     return [body_path(run, body.name) for body in bodies]
+
+
+def meshcat_poses(bodies: Sequence[BodyLike], poses: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) body poses in sim's convention -> the transforms meshcat needs: a
+    cylinder's axis is its body's z (sim) but its object's y (meshcat), so its pose is
+    followed by the +90 deg turn about x that maps y onto z. The one conversion from
+    sim's geometry to meshcat's."""
+    out = np.array(poses, dtype=np.float64)
+    cylinders = [i for i, b in enumerate(bodies) if b.shape == "cylinder"]
+    if cylinders:
+        out[cylinders] = out[cylinders] @ Y_TO_Z
+    return out
 
 
 def column_major(poses: np.ndarray) -> np.ndarray:

@@ -132,6 +132,7 @@ class Session:
         self.divergence: DivergedMessage | None = None
         self.pending: deque[_Command] = deque()
         self._sent_poses: dict[str, np.ndarray] = {}
+        self._sent_visible: dict[str, np.ndarray] = {}
         self.max_rows = max(1, int(settings.max_pending_samples_s * settings.plot_hz))
 
     # -- description -------------------------------------------------------------------
@@ -226,6 +227,7 @@ class Session:
             for sim in self.sims.values():
                 sim.reset()
             self._sent_poses.clear()
+            self._sent_visible.clear()
             self.rows_done = 0
             self.carry = 0.0
             self.last_wall = now
@@ -340,10 +342,19 @@ class Session:
         # Only the poses that changed since the last frame: the viewer keeps the others
         # (a pedestal never moves, a paused arm neither), and a reset clears the memory.
         poses: dict[str, np.ndarray] = {}
+        visible: dict[str, bool] = {}
         for run_name, sim in self.sims.items():
+            paths = self.paths[run_name]
+            shown = sim.body_visibility()
+            before = self._sent_visible.get(run_name)
+            changed = range(len(shown)) if before is None else np.flatnonzero(shown != before)
+            for index in changed:
+                visible[paths[index]] = bool(shown[index])
+            self._sent_visible[run_name] = shown
             # 10 um / 1e-5 rad is far below a pixel; the rounding halves the JSON and lets
             # a body at rest compare equal to its last pose.
-            matrices = np.round(scene.column_major(sim.body_poses()), POSE_DECIMALS)
+            world = scene.meshcat_poses(sim.bodies, sim.body_poses())
+            matrices = np.round(scene.column_major(world), POSE_DECIMALS)
             if not np.isfinite(matrices).all():  # a diverged arm keeps its last drawn pose
                 continue
             last = self._sent_poses.get(run_name)
@@ -352,7 +363,6 @@ class Session:
                 if last is None
                 else np.flatnonzero((matrices != last).any(axis=1)).tolist()
             )
-            paths = self.paths[run_name]
             for index in moved:
                 poses[paths[index]] = matrices[index]
             self._sent_poses[run_name] = matrices
@@ -363,6 +373,7 @@ class Session:
             state=self.state,
             speed=self.speed,
             poses=poses,
+            visible=visible,
             samples=samples,
         )
 

@@ -98,11 +98,9 @@ class Studio:
                 op = min(opacity, body.opacity)
                 if body.shape == "box":
                     h = scene.add_box(name, color=rgb, dimensions=np.asarray(body.size), opacity=op)
-                elif body.shape == "cylinder":
-                    # viser cylinders lie along z, meshcat's (and Body's) along y.
+                elif body.shape == "cylinder":  # along z in viser as in sim
                     h = scene.add_cylinder(name, radius=body.size[0], height=body.size[1],
                                            color=rgb, opacity=op)
-                    h._y_axis = True  # noqa: SLF001  (marks the axis fix in _pose)
                 elif body.shape == "sphere":
                     h = scene.add_icosphere(name, radius=body.size[0], color=rgb, opacity=op)
                 else:
@@ -116,15 +114,12 @@ class Studio:
     def _update_poses(self) -> None:
         import viser.transforms as vtf
 
-        fix = vtf.SO3.from_x_radians(-math.pi / 2)  # maps viser's z axis onto Body's y axis
         for run, sim in self.sims.items():
-            poses = sim.body_poses()
-            for h, T in zip(self._handles[run], poses, strict=True):
-                rot = vtf.SO3.from_matrix(T[:3, :3])
-                if getattr(h, "_y_axis", False):
-                    rot = rot @ fix
+            poses, shown = sim.body_poses(), sim.body_visibility()
+            for h, T, on in zip(self._handles[run], poses, shown, strict=True):
                 h.position = tuple(T[:3, 3])
-                h.wxyz = tuple(rot.wxyz)
+                h.wxyz = tuple(vtf.SO3.from_matrix(T[:3, :3]).wxyz)
+                h.visible = bool(on)
 
     # -- GUI ------------------------------------------------------------------------
     def _build_gui(self) -> None:

@@ -54,6 +54,8 @@ def rotation_z(angle: float) -> np.ndarray:
 #: +90 deg about x, exactly: (x, y, z) -> (x, -z, y); turns a y-up frame into z-up and
 #: an axis along y into one along z.
 Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+#: -90 deg about x, the inverse: turns an axis along z (a Body cylinder's) into one along y.
+Z_TO_Y = np.ascontiguousarray(Y_TO_Z.T)
 
 
 @njit(cache=True)

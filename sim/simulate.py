@@ -106,10 +106,13 @@ def signal_columns(spec: list[SignalSpec]) -> dict[str, int]:
 
 @dataclass(frozen=True)
 class Body:
-    """A rigid body of the 3D view. shape: box (size = lx, ly, lz) | cylinder (radius,
-    length along y) | sphere (radius,) | line (a polyline through ``points`` (N, 3) in
-    the body frame, e.g. a reference path on the floor); colour 0xRRGGBB; sizes [m];
-    opacity in (0, 1]; ``trail``: the view draws the path its origin leaves behind."""
+    """A rigid body of the 3D view, in the physical convention of URDF, pinocchio and
+    viser: shape box (size = lx, ly, lz) | cylinder (radius, length along the body's z
+    axis) | sphere (radius,) | line (a polyline through ``points`` (N, 3) in the body
+    frame, e.g. a reference path on the floor); colour 0xRRGGBB; sizes [m]; opacity in
+    (0, 1]; ``trail``: the view draws the path its origin leaves behind. Whether a body
+    is shown is ``Simulation.body_visibility()``; a viewer's own conventions (meshcat's
+    cylinders along y) are the server's business (server/scene.py)."""
 
     name: str
     shape: str
@@ -280,6 +283,11 @@ class Simulation:
     def body_poses(self) -> np.ndarray:
         """(n_bodies, 4, 4) world transforms of ``bodies`` for the current state."""
         raise NotImplementedError
+
+    def body_visibility(self) -> np.ndarray:
+        """(n_bodies,) bool: which bodies are in play now (a released load, a force
+        arrow while no force acts are not). All of them unless a system says otherwise."""
+        return np.ones(len(self.bodies), dtype=bool)
 
 
 def array_float(

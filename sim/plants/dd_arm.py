@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit
 
-from sim.linalg import Y_TO_Z, cross, rotation_y, rotation_z, translation
+from sim.linalg import Z_TO_Y, cross, rotation_y, rotation_z, translation
 from sim.simulate import Body
 
 G0 = 9.81  # [m/s^2] SPEC 0
@@ -321,7 +321,6 @@ def dynamics_terms(params: DDArmParams, q, v, load_mass=0.0, r_load=0.15):
 
 
 # -- 3D view -----------------------------------------------------------------------------
-_HIDDEN_Z = -10.0  # [m] where a released load is parked, far below the floor
 
 
 def tip_line(params: DDArmParams, q_start: np.ndarray, move: np.ndarray,
@@ -356,20 +355,27 @@ def arm_bodies(params: DDArmParams, path: tuple[tuple[float, float, float], ...]
 def arm_poses(params: DDArmParams, q: np.ndarray, q_r: np.ndarray, loaded: bool,
               r_load: float) -> np.ndarray:  # fmt: skip
     """(11, 4, 4) world poses of ``arm_bodies``: the load box hangs under the forearm at
-    r_load [m] while attached and is parked at z = -10 m otherwise; tip_ref sits at
-    FK(q_r).  meshcat cylinders lie along their local y axis (Y_TO_Z turns it into z)."""
+    r_load [m] (shown only while attached, ``arm_visibility``); tip_ref sits at FK(q_r).
+    Cylinders lie along their body's z axis (sim.simulate.Body)."""
     p = params
     T1, T2, T3, Tt = frames(p, q)
     poses = np.empty((11, 4, 4))
     poses[0] = translation(0.0, 0.0, PEDESTAL / 2)
-    poses[1] = T1 @ translation(0, 0, 0.06) @ Y_TO_Z
-    poses[2] = T1 @ translation(0, 0, p.d1 / 2) @ Y_TO_Z
-    poses[3] = T2  # joint-2 axis is y: the cylinder's own axis
+    poses[1] = T1 @ translation(0, 0, 0.06)  # joint-1 axis is z, as the cylinder's
+    poses[2] = T1 @ translation(0, 0, p.d1 / 2)
+    poses[3] = T2 @ Z_TO_Y  # joint-2 and joint-3 axes are y
     poses[4] = T2 @ translation(p.a2 / 2)
-    poses[5] = T3
+    poses[5] = T3 @ Z_TO_Y
     poses[6] = T3 @ translation(p.a3 / 2)
-    poses[7] = T3 @ translation(r_load, 0, -0.09) if loaded else translation(0, 0, _HIDDEN_Z)
+    poses[7] = T3 @ translation(r_load, 0, -0.09)
     poses[8] = Tt
     poses[9] = translation(*frames(p, q_r)[3][:3, 3])
     poses[10] = np.eye(4)
     return poses
+
+
+def arm_visibility(loaded: bool) -> np.ndarray:
+    """(11,) bool: every body of ``arm_bodies`` but the load box while no load is attached."""
+    shown = np.ones(11, dtype=bool)
+    shown[7] = loaded
+    return shown

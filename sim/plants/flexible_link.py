@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sim.linalg import Y_TO_Z, rotation_z
+from sim.linalg import rotation_z
 from sim.simulate import Body
 
 N_MODES = 3  # the simulation must contain three modes [P]; the controller sees two
@@ -266,9 +266,9 @@ class LinkView:
         R_hub = rotation_z(theta)[:3, :3]
         hub = np.array([0.0, 0.0, _HUB_HEIGHT])
         poses = np.tile(np.eye(4), (4 + N_SEGMENTS, 1, 1))
-        poses[0, :3, :] = Y_TO_Z[:3, :]  # cylinders lie along y; the hub axis is z
+        # pedestal and hub are cylinders along z, the hub's axis
         poses[0, :3, 3] = (0.0, 0.0, (_HUB_HEIGHT - 0.04) / 2)
-        poses[1, :3, :3] = R_hub @ Y_TO_Z[:3, :3]
+        poses[1, :3, :3] = R_hub
         poses[1, :3, 3] = hub
         for i in range(N_SEGMENTS):
             mid = np.array([0.5 * (xs[i] + xs[i + 1]), 0.5 * (w[i] + w[i + 1]), 0.0])

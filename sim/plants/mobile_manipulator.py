@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sim.linalg import Y_TO_Z, cross, matmul, matmul_tn, solve_spd, translation
+from sim.linalg import Z_TO_Y, cross, matmul, matmul_tn, solve_spd, translation
 from sim.simulate import Body
 
 # Joint types of the tree: prismatic along x/y/z (0, 1, 2), revolute about x/y/z (3, 4, 5).
@@ -553,8 +553,7 @@ _PLATFORM_CENTER = np.array([0.10, 0.0, 0.175])
 _CASTOR = np.array([0.32, 0.0, -0.05])  # in the platform frame: touches the floor
 _WHEEL_WIDTH = 0.04
 _ARROW_LENGTH = 0.15  # [m per N] drawn length of the force arrow, capped
-_HIDDEN = translation(0.0, 0.0, -10.0)  # below the floor: hidden
-_Y_TO_Z = Y_TO_Z[:3, :3]  # meshcat cylinders lie along their local y axis; this turns y into z
+_Z_TO_Y = Z_TO_Y[:3, :3]  # a cylinder's axis (z) onto a wheel's axle (y)
 
 
 def manipulator_bodies(p: MobileManipulatorParams, path: np.ndarray) -> list[Body]:
@@ -587,8 +586,9 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 def manipulator_poses(p: MobileManipulatorParams, placements: np.ndarray, zeta: np.ndarray,
                       x_d: np.ndarray, F: np.ndarray, shift: np.ndarray) -> np.ndarray:
     """(13, 4, 4) world poses of ``manipulator_bodies`` at zeta (8,); x_d (3,) the desired
-    point, F (3,) [N] the force on the hand (the arrow hides when it is 0), ``shift`` (3,)
-    [m] the offset of the drawn path."""  # fmt: skip
+    point, F (3,) [N] the force on the hand (the arrow is shown only while F != 0,
+    ``manipulator_visibility``), ``shift`` (3,) [m] the offset of the drawn path.
+    Cylinders lie along their body's z axis (sim.simulate.Body)."""  # fmt: skip
     oR = np.empty((N_JOINTS, 3, 3))
     op = np.empty((N_JOINTS, 3))
     forward_kinematics(placements, zeta, np.empty((N_JOINTS, 3, 3)), np.empty((N_JOINTS, 3)),
@@ -598,12 +598,12 @@ def manipulator_poses(p: MobileManipulatorParams, placements: np.ndarray, zeta: 
     poses[0] = _pose(Rp, pp + Rp @ _PLATFORM_CENTER)
     for k, j in enumerate((3, 4)):
         side = 1.0 if j == 3 else -1.0
-        poses[1 + k] = _pose(oR[j], op[j])
+        poses[1 + k] = _pose(oR[j] @ _Z_TO_Y, op[j])
         # the spoke sits on the outer face so that the wheel's rotation shows
         out = np.array([0.0, side * (_WHEEL_WIDTH / 2 + 0.006), 0.0])
         poses[3 + k] = _pose(oR[j], op[j] + oR[j] @ out)
     poses[5] = _pose(Rp, pp + Rp @ _CASTOR)
-    poses[6] = _pose(oR[5] @ _Y_TO_Z, op[5] + oR[5] @ np.array([0.0, 0.0, p.h1 / 2]))
+    poses[6] = _pose(oR[5], op[5] + oR[5] @ np.array([0.0, 0.0, p.h1 / 2]))
     poses[7] = _pose(oR[6], op[6] + oR[6] @ np.array([p.l2 / 2, 0.0, 0.0]))
     poses[8] = _pose(oR[7], op[7] + oR[7] @ np.array([p.l3 / 2, 0.0, 0.0]))
     ee = op[7] + oR[7] @ p.ee_offset()
@@ -611,13 +611,18 @@ def manipulator_poses(p: MobileManipulatorParams, placements: np.ndarray, zeta: 
     poses[10] = translation(*x_d)
     poses[11] = translation(*shift)
     f_norm = float(np.linalg.norm(F))
+    poses[12] = translation(*ee)
     if f_norm > 0.0:
-        y = F / f_norm  # the arrow (the cylinder's y axis) points along the force
-        helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
-        xa = np.cross(y, helper)
+        z = F / f_norm  # the arrow (the cylinder's z axis) points along the force
+        helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        xa = np.cross(helper, z)
         xa /= np.linalg.norm(xa)
-        za = np.cross(xa, y)
-        poses[12] = _pose(np.column_stack([xa, y, za]), ee + y * (_ARROW_LENGTH / 2))
-    else:
-        poses[12] = _HIDDEN
+        poses[12] = _pose(np.column_stack([xa, np.cross(z, xa), z]), ee + z * (_ARROW_LENGTH / 2))
     return poses
+
+
+def manipulator_visibility(F: np.ndarray) -> np.ndarray:
+    """(13,) bool: every body of ``manipulator_bodies`` but the force arrow while F = 0."""
+    shown = np.ones(13, dtype=bool)
+    shown[12] = bool(np.any(np.asarray(F) != 0.0))
+    return shown

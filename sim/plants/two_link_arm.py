@@ -122,8 +122,6 @@ def build_model(params: TwoLinkArmParams):
 _BASE_HEIGHT = 2.3  # [m] the shoulder sits above the floor so that the arm never hits it
 _WORLD = translation(0.0, 0.0, _BASE_HEIGHT) @ Y_TO_Z
 _PEDESTAL = translation(0.0, 0.25, _BASE_HEIGHT / 2)
-# meshcat cylinders lie along their local y axis; joint axes are the model's z axis.
-_CYL_ALONG_Z = Y_TO_Z
 
 
 def arm_bodies(p: TwoLinkArmParams) -> list[Body]:
@@ -146,8 +144,9 @@ class ArmView:
         self.model = build_model(p)
         self.data = self.model.createData()
         # link1, link2, joint1, joint2, mass1, mass2 in the frame of their joint.
-        self.offsets = np.stack((translation(p.a1 / 2), translation(p.a2 / 2), _CYL_ALONG_Z,
-                                 _CYL_ALONG_Z, translation(p.a1), translation(p.a2)))  # fmt: skip
+        # The joint drums are cylinders along the joint axis, the model's z: no offset.
+        self.offsets = np.stack((translation(p.a1 / 2), translation(p.a2 / 2), np.eye(4),
+                                 np.eye(4), translation(p.a1), translation(p.a2)))  # fmt: skip
 
     def poses(self, q: np.ndarray) -> np.ndarray:
         """(7, 4, 4) world transforms for q : (2,) [rad]."""

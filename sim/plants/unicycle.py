@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sim.linalg import rotation_z, translation
+from sim.linalg import Z_TO_Y, rotation_z, translation
 from sim.simulate import Body
 
 #: Identified parameters theta = [th1 .. th6] of Table 1 [P]; units th1, th2 [s],
@@ -181,8 +181,7 @@ def _frame(x: float, y: float, z: float, psi: float) -> np.ndarray:
 def unicycle_poses(x: np.ndarray, a: float, y_ref: np.ndarray) -> np.ndarray:
     """(8, 4, 4) world transforms of ``unicycle_bodies`` for state x (5,), a [m] and the
     desired point y_ref (2,) [m]: the axle midpoint lies a behind the point of interest;
-    meshcat cylinders lie along their local y axis, which is the robot's axle direction,
-    so the wheels need only the heading."""
+    a wheel (a cylinder along its z axis) is turned onto the robot's axle, its y axis."""
     ax, ay, psi = axle_pose(x, a)
     psi = float(psi)
     c, s = np.cos(psi), np.sin(psi)
@@ -193,8 +192,8 @@ def unicycle_poses(x: np.ndarray, a: float, y_ref: np.ndarray) -> np.ndarray:
     poses = np.empty((8, 4, 4))
     poses[0] = along(-_BODY_BACK, 0.0, _BODY_Z)
     poses[1] = along(-_BODY_BACK, 0.0, _BODY_Z + _BODY[2] / 2 + 0.01)
-    poses[2] = along(0.0, _TRACK / 2, _WHEEL_R)
-    poses[3] = along(0.0, -_TRACK / 2, _WHEEL_R)
+    poses[2] = along(0.0, _TRACK / 2, _WHEEL_R) @ Z_TO_Y
+    poses[3] = along(0.0, -_TRACK / 2, _WHEEL_R) @ Z_TO_Y
     poses[4] = along(-_CASTOR_BACK, 0.0, _CASTOR_R)
     poses[5] = _frame(float(x[0]), float(x[1]), 0.05, psi)
     poses[6] = _frame(float(y_ref[0]), float(y_ref[1]), 0.04, 0.0)

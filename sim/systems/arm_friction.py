@@ -338,10 +338,12 @@ class ArmFrictionSimulation(Simulation):
         t = self._times(n)
         q_d, qd_dot, qd_ddot = self.reference.evaluate(t)
         tau_d = self.disturbance.evaluate(t)
-        blocks = [np.ascontiguousarray(a, dtype=np.float64) for a in (q_d, qd_dot, qd_ddot, tau_d)]
+        q_d, qd_dot, qd_ddot, tau_d = (np.ascontiguousarray(a, dtype=np.float64)
+                                       for a in (q_d, qd_dot, qd_ddot, tau_d))  # fmt: skip
         k, reason = _advance_kernel(n, self.steps_done, self.dt, self._plant_arr, self._fric,
-                                    self._p, *blocks, self.q, self.qdot, self._status,
-                                    self._e_int, self.V1, self.W1, self.W2, out)  # fmt: skip
+                                    self._p, q_d, qd_dot, qd_ddot, tau_d, self.q, self.qdot,
+                                    self._status, self._e_int, self.V1, self.W1, self.W2,
+                                    out)  # fmt: skip
         return int(k), int(reason)
 
     def to_lower(self) -> str:

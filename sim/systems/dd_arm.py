@@ -47,6 +47,7 @@ from sim.plants.dd_arm import (
     DDArmParams,
     arm_bodies,
     arm_poses,
+    arm_visibility,
     mass_matrix,
     rnea,
     tip_line,
@@ -475,3 +476,6 @@ class DDArmSimulation(Simulation):
         loaded = bool(self.load.evaluate(t, self._load_mode)[0])
         q_r = self.reference.evaluate(t)[0][0]
         return arm_poses(self.arm, self.q, q_r, loaded, self._r_load)
+
+    def body_visibility(self) -> np.ndarray:
+        return arm_visibility(bool(self.load.evaluate(np.array([self.t]), self._load_mode)[0]))

@@ -58,6 +58,7 @@ from sim.plants.mobile_manipulator import (
     integrate,
     manipulator_bodies,
     manipulator_poses,
+    manipulator_visibility,
     reduced_dynamics,
     s_bar,
     spatial_inertias,
@@ -393,3 +394,6 @@ class MobileManipulatorSimulation(Simulation):
         F = self.force.evaluate(np.array([self.t]))[0]
         shift = self._line_error - np.asarray(self.reference.initial_error, dtype=float)
         return manipulator_poses(self.plant, self._model[0], self.zeta, x_d, F, shift)
+
+    def body_visibility(self) -> np.ndarray:
+        return manipulator_visibility(self.force.evaluate(np.array([self.t]))[0])

@@ -96,6 +96,7 @@ function onHello(msg) {
 function onFrame(msg) {
   stats.framesReceived += 1;
   stats.lastFrame = msg;
+  viewer.applyVisibility(msg.visible);
   viewer.applyPoses(msg.poses);
   stats.samplesReceived += plots.append(msg.samples);
   transport.setTime(msg.t);

@@ -5,7 +5,6 @@
 // `MeshCat`. We never call `viewer.connect()`: meshcat's own websocket/zmq
 // server is not used, every command arrives in our `scene` and `frame` messages.
 
-const HIDDEN_BELOW_M = -1; // a body origin this far below the floor is hidden
 const TRAIL_POINTS = 1500; // the newest positions kept per trail
 const TRAIL_STEP_M = 0.002; // a new point only once the body has moved 2 mm
 const TRAIL_REDRAW_EVERY = 4; // new points between two redraws of a trail
@@ -15,6 +14,7 @@ export class RobotViewer {
     this.element = element;
     this.viewer = null;
     this.trails = [];
+    this.hidden = new Set(); // meshcat paths of the bodies out of play now
     this.reframe();
     if (typeof window.MeshCat === "undefined") {
       element.textContent = "The 3D viewer could not be loaded (/vendor/meshcat/main.min.js).";
@@ -46,12 +46,12 @@ export class RobotViewer {
   // again, and stops for good once the student drags or zooms the view.
   followBodies(poses) {
     let box = this.seen;
-    for (const m of Object.values(poses)) {
+    for (const [path, m] of Object.entries(poses)) {
       const p = [m[12], m[13], m[14]]; // translation of a column-major 4x4
       if (!p.every(Number.isFinite)) continue;
-      // Bodies that are out of play (a released load, a force arrow while no force
-      // acts) are parked below the floor: they must not pull the camera away.
-      if (p[2] < HIDDEN_BELOW_M) continue;
+      // Bodies out of play (a released load, a force arrow while no force acts) must
+      // not pull the camera away.
+      if (this.hidden.has(path)) continue;
       // Robots stand on the floor (z = 0): keep it in view.
       box ??= { lo: [p[0], p[1], 0], hi: [p[0], p[1], 0] };
       for (let i = 0; i < 3; i++) {
@@ -115,7 +115,7 @@ export class RobotViewer {
   recordTrails(poses) {
     for (const trail of this.trails) {
       const m = poses[trail.body];
-      if (!m) continue;
+      if (!m || this.hidden.has(trail.body)) continue;
       const p = [m[12], m[13], m[14]];
       const last = trail.points[trail.points.length - 1];
       if (last && Math.hypot(p[0] - last[0], p[1] - last[1], p[2] - last[2]) < TRAIL_STEP_M) continue;
@@ -130,6 +130,16 @@ export class RobotViewer {
     const cmd = structuredClone(trail.template);
     cmd.object.geometries[0].data.attributes.position.array = trail.points.flat();
     this.command(cmd);
+  }
+
+  // A frame's `visible`: {"/meshcat/path": shown} for the bodies whose visibility changed.
+  applyVisibility(visible) {
+    if (!this.viewer || !visible) return;
+    for (const [path, shown] of Object.entries(visible)) {
+      if (shown) this.hidden.delete(path);
+      else this.hidden.add(path);
+      this.viewer.handle_command({ type: "set_property", path, property: "visible", value: shown });
+    }
   }
 
   // A frame's `poses`: {"/meshcat/path": [16 floats, column-major]}.

@@ -212,12 +212,13 @@ def test_plotted_signals_follow_the_plots_and_their_runs() -> None:
 # -- outbox -----------------------------------------------------------------------------
 
 
-def _frame(seq: int, t: list[float], pose: float) -> dict:
+def _frame(seq: int, t: list[float], pose: float, visible: dict | None = None) -> dict:
     return {
         "type": "frame",
         "seq": seq,
         "t": t[-1] if t else 0.0,
         "poses": {"/a": np.full(16, pose)},
+        "visible": visible or {},
         "samples": {"t": np.array(t), "run": {"e": np.array([t])}},
     }
 
@@ -225,9 +226,9 @@ def _frame(seq: int, t: list[float], pose: float) -> dict:
 def test_a_slow_client_gets_one_merged_frame_and_every_control_message() -> None:
     async def scenario() -> list[dict]:
         outbox = Outbox(max_rows=5)
-        outbox.put(_frame(1, [0.0, 0.01], 1.0))
+        outbox.put(_frame(1, [0.0, 0.01], 1.0, {"/load": False, "/arrow": False}))
         outbox.put({"type": "ack", "id": "kv"})
-        outbox.put(_frame(2, [0.02], 2.0))
+        outbox.put(_frame(2, [0.02], 2.0, {"/load": True}))
         outbox.put({"type": "error", "code": "bad_json"})
         outbox.put(_frame(3, [0.03, 0.04, 0.05, 0.06], 3.0))
         got = [await outbox.get() for _ in range(3)]
@@ -238,6 +239,8 @@ def test_a_slow_client_gets_one_merged_frame_and_every_control_message() -> None
     assert (ack["type"], error["type"], frame["seq"]) == ("ack", "error", 3)
     # Newest poses; samples of all three frames, capped at the newest max_rows.
     assert frame["poses"]["/a"][0] == 3.0
+    # Visibility changes of merged frames are kept, the newest winning.
+    assert frame["visible"] == {"/load": True, "/arrow": False}
     assert frame["samples"]["t"].tolist() == [0.02, 0.03, 0.04, 0.05, 0.06]
     assert frame["samples"]["run"]["e"].tolist() == [[0.02, 0.03, 0.04, 0.05, 0.06]]
 

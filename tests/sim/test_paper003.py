@@ -252,23 +252,23 @@ def test_the_clamp_guard_is_what_keeps_smnn_on_the_path(runs):
 
 
 def test_the_load_follows_its_mode_live_and_in_the_view():
-    """load.mode switches the attached load between two samples; the load box is parked
-    below the floor while released and hangs under the forearm while attached."""
+    """load.mode switches the attached load between two samples; the load box is hidden
+    while released and hangs under the forearm while attached."""
     sim = _sim("ct")
     i_load, i_tip = (next(i for i, b in enumerate(sim.bodies) if b.name == n)
                      for n in ("load", "tip"))  # fmt: skip
     col = sim.signals["load"].start
     rows = sim.step(2000)  # unloaded until 3 s
-    assert np.all(rows[:, col] == 0) and sim.body_poses()[i_load, 2, 3] < -5
+    assert np.all(rows[:, col] == 0) and not sim.body_visibility()[i_load]
     rows = sim.step(2000)  # t = 4 s: loaded, at standstill
     P = sim.body_poses()
-    assert rows[-1, col] == 1 and P[i_load, 2, 3] > 0.1
+    assert rows[-1, col] == 1 and P[i_load, 2, 3] > 0.1 and sim.body_visibility()[i_load]
     tip = np.empty(3)
     tip_position(0.5, 0.4, 0.4, sim.q, tip)
     np.testing.assert_allclose(P[i_tip, :3, 3], tip, atol=1e-12)
     sim.set("load.mode", "off")
-    assert np.all(sim.step(10)[:, col] == 0) and sim.body_poses()[i_load, 2, 3] < -5
+    assert np.all(sim.step(10)[:, col] == 0) and not sim.body_visibility()[i_load]
     sim.set("load.mode", "on")
     sim.set("plant.r_load", 0.4)
     assert np.all(sim.step(10)[:, col] == 1)
-    assert sim.body_poses()[i_load, 2, 3] > 0.1
+    assert sim.body_poses()[i_load, 2, 3] > 0.1 and sim.body_visibility()[i_load]

@@ -342,12 +342,15 @@ def test_wheels_turn_and_the_force_arrow_hides():
     names = [b.name for b in sim.bodies]
     arrow = names.index("force_arrow")
     assert len(sim.bodies) <= 15
-    assert sim.body_poses()[arrow, 2, 3] < 0, "no force at t = 0: the arrow is below the floor"
+    assert not sim.body_visibility()[arrow], "no force at t = 0: the arrow is hidden"
     sim.zeta[3] = 0.7  # left wheel angle
     spoke = sim.body_poses()[names.index("spoke_L")]
     assert np.isclose(np.arctan2(-spoke[2, 0], spoke[0, 0]), 0.7), "the spoke turns"
     sim.step(2100)
     poses = sim.body_poses()
     ee = poses[names.index("ee"), :3, 3]
-    assert poses[arrow, 2, 3] > ee[2], "the push is on: the arrow points up from the ee"
+    assert sim.body_visibility()[arrow], "the push is on: the arrow is shown"
+    assert poses[arrow, 2, 3] > ee[2], "the arrow points up from the ee"
+    np.testing.assert_allclose(poses[arrow, :3, 2], [0, 0, 1], atol=1e-12,
+                               err_msg="its axis (z) along the upward push")  # fmt: skip
     assert np.all(poses[[names.index(n) for n in ("wheel_L", "wheel_R")], 2, 3] == P.rf)
