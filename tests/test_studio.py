@@ -3,9 +3,11 @@
 import socket
 import time
 
+import numpy as np
 import pytest
 import yaml
 
+from server.experiment import build_simulations
 from server.lesson import load_lesson
 from server.studio import Studio, lesson_key_of
 from tests.conftest import LESSONS
@@ -49,3 +51,43 @@ def test_studio_steps_applies_and_saves(studio, tmp_path):
     assert (aug.jump_nodes, aug.E) == (2, 50.0)
     assert lesson.experiment.friction.joint2.alpha0 == 30.0
     assert yaml.safe_load(target.read_text())["title"] == studio.lesson.title
+
+
+def _changed_value(control, current):
+    """A value of ``control`` different from ``current`` that the page would allow."""
+    if control.widget == "toggle":
+        return not current
+    if control.widget == "select":
+        return next(o.value for o in control.options if o.value != current)
+    target = control.max if float(np.mean(current)) != control.max else control.min
+    return [target] * len(current) if isinstance(current, (list, np.ndarray)) else target
+
+
+@pytest.mark.parametrize("path", sorted(LESSONS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_studio_saves_every_control_of_every_lesson(path, tmp_path):
+    """What the instructor changes in the studio, the saved lesson holds: each control of
+    the lesson, changed to another allowed value, is in the saved file and in the
+    simulation built from it."""
+    st = Studio(path, port=_free_port())
+    try:
+        expected = []
+        for c in st.lesson.controls:
+            for run in [c.target] if c.target else st.lesson.runs:
+                if c.path not in st.sims[run].parameters():
+                    continue
+                value = _changed_value(c, st.sims[run].get(c.path))
+                message = st.set(run, c.path, value)
+                assert not message.startswith("**Not applied"), f"{c.id} on {run}: {message}"
+                expected.append((run, c.path, value))
+        assert expected, f"{path.stem}: no control changed"
+        target = tmp_path / "saved.yaml"
+        message = st.save(target)
+        assert message.startswith("Saved"), message
+    finally:
+        st.stop()
+    sims = build_simulations(load_lesson(target).experiment)
+    for run, param, value in expected:
+        got = sims[run].get(param)
+        assert np.allclose(got, value) if not isinstance(value, (str, bool)) else got == value, (
+            f"{path.stem}: {run} {param} saved as {got}, expected {value}"
+        )
