@@ -46,8 +46,8 @@ from server.scheduler import Hub, ServerFullError
 from server.settings import Settings
 
 if TYPE_CHECKING:
-    from server.experiments import Experiment
     from server.lesson import Lesson
+    from server.systems import Experiment
     from sim.simulate import Simulation
 
 log = logging.getLogger("adaptlab.app")
@@ -59,7 +59,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     catalog = LessonCatalog(settings.lessons_dir)
 
     def build(experiment: Experiment, names: list[str] | None) -> dict[str, Simulation]:
-        from server.experiment import build_simulations
+        from server.simulations import build_simulations
 
         return build_simulations(experiment, names)
 

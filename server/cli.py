@@ -110,8 +110,8 @@ def _run(args) -> int:
 
 
 def _check(args) -> int:
-    from server.experiment import check_against_simulations
     from server.lesson import LessonError, load_lesson
+    from server.simulations import check_against_simulations
 
     paths = args.paths or [DEFAULT_LESSONS]
     files: list[Path] = []

@@ -13,7 +13,6 @@ these models by ``python -m server.lesson --schema`` and checked by a test.
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -25,7 +24,7 @@ from server.schema_types import Finite, Name, Strict
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "lessons" / "lesson.schema.json"
 
-from server.experiments import Experiment  # noqa: E402  (the union of every system)
+from server.systems import Experiment  # noqa: E402  (the union of every system)
 
 
 # ---------------------------------------------------------------------------------------
@@ -316,14 +315,6 @@ def apply_override(data: Any, item: str, file: str = "--set") -> None:
                 cur = cur.setdefault(part, {})
         else:
             raise LessonError([LessonIssue(file, 0, key, f"cannot descend into {part!r}")])
-
-
-def lesson_id(path: str | Path) -> str:
-    """The id of a lesson file: its stem (lessons/p000_jump_nodes.yaml -> p000_jump_nodes)."""
-    stem = Path(path).stem
-    if not re.fullmatch(r"[A-Za-z0-9_-]+", stem):
-        raise ValueError(f"lesson file name {stem!r} must be letters, digits, _ or -")
-    return stem
 
 
 def json_schema() -> dict:

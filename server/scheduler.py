@@ -44,14 +44,14 @@ from server.session import Session
 from server.settings import Settings
 
 if TYPE_CHECKING:
-    from server.experiments import Experiment
     from server.lesson import Lesson
+    from server.systems import Experiment
     from sim.simulate import Simulation
 
 log = logging.getLogger("adaptlab.scheduler")
 
 BuildSimulations = Callable[["Experiment", list[str] | None], Mapping[str, "Simulation"]]
-"""``server.experiment.build_simulations``: one Simulation per named controller."""
+"""``server.simulations.build_simulations``: one Simulation per named controller."""
 
 
 class InlineExecutor(Executor):

@@ -43,7 +43,8 @@ def table_field(table: Table, path: str, **extra: Any) -> Any:
 
 
 class TableModel(Strict):
-    """A lesson mapping whose keys are parameters ``PREFIX.key`` of a system's ``TABLE``.
+    """A lesson mapping whose keys are parameters ``PREFIX.key`` of a system's ``TABLE``
+    (just ``key`` when PREFIX is empty: the experiment's own keys such as ``Ts``).
 
     Every such value is checked with the live simulation's own check
     (``sim.simulate.coerce``), so a lesson accepts exactly what ``sim.set`` accepts.
@@ -55,7 +56,7 @@ class TableModel(Strict):
     @field_validator("*", mode="after")
     @classmethod
     def _in_table_range(cls, value: Any, info: ValidationInfo) -> Any:
-        path = f"{cls.PREFIX}.{info.field_name}"
+        path = f"{cls.PREFIX}.{info.field_name}" if cls.PREFIX else str(info.field_name)
         if value is None or path not in cls.TABLE:
             return value
         try:

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from server.experiment import build_simulations
 from server.lesson import LessonError, load_lesson, parse_lesson
+from server.simulations import build_simulations
 from sim.simulate import Parameter, ParameterError, Simulation
 
 FRAME_HZ = 30.0

@@ -290,42 +290,6 @@ class Simulation:
         return np.ones(len(self.bodies), dtype=bool)
 
 
-def array_float(
-    arr: np.ndarray, idx: int, path: str, lo: float, hi: float, unit: str = "", doc: str = ""
-) -> Parameter:
-    """A float parameter stored in ``arr[idx]`` (a kernel's parameter vector)."""
-    return Parameter(
-        path, "float", lambda: float(arr[idx]), lambda v: arr.__setitem__(idx, v), lo, hi, unit, doc
-    )
-
-
-def array_flag(arr: np.ndarray, idx: int, path: str, doc: str = "") -> Parameter:
-    """A true/false parameter stored as 1.0 / 0.0 in ``arr[idx]``."""
-    return Parameter(
-        path,
-        "bool",
-        lambda: bool(arr[idx] > 0.5),
-        lambda v: arr.__setitem__(idx, float(v)),
-        doc=doc,
-    )
-
-
-def array_vector(
-    arr: np.ndarray,
-    idx: int,
-    width: int,
-    path: str,
-    lo: float,
-    hi: float,
-    unit: str = "",
-    doc: str = "",
-) -> Parameter:
-    """A vector parameter stored in ``arr[idx:idx + width]`` (a scalar is broadcast)."""
-    return Parameter(path, "vector", lambda: arr[idx : idx + width].copy(),
-                     lambda v: arr.__setitem__(slice(idx, idx + width), v), lo, hi, unit, doc,
-                     width=width)  # fmt: skip
-
-
 def attribute_parameter(
     obj: Any, name: str, path: str, kind: str, lo: float, hi: float,
     unit: str = "", doc: str = "", width: int = 1,

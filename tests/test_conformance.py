@@ -21,10 +21,10 @@ import yaml
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from server.experiment import build_simulations
-from server.experiments import SYSTEMS
 from server.lesson import load_lesson, parse_lesson
+from server.simulations import build_simulations
 from server.studio import edited_lesson
+from server.systems import SYSTEMS
 from sim.parameters import Spec
 from sim.simulate import Parameter, ParameterError, Simulation, run
 from tests.conftest import LESSONS

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.experiment import check_against_simulations
 from server.headless import run_headless
 from server.lesson import LessonError, json_schema, load_lesson
+from server.simulations import check_against_simulations
 from tests.conftest import LESSONS, ROOT
 
 BUNDLED = sorted(LESSONS.glob("*.yaml"))

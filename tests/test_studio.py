@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import yaml
 
-from server.experiment import build_simulations
 from server.lesson import load_lesson
+from server.simulations import build_simulations
 from server.studio import Studio, lesson_key_of
 from tests.conftest import LESSONS
 

@@ -4,7 +4,7 @@
     LoadSchedule.evaluate(t (T,), mode) -> (T,) int64: 1 while the 4.7 kg load is attached
 
 Both are plain dataclasses: their defaults are the lesson's defaults
-(server/experiments/dd_arm.py reads them from here).
+(server/systems/dd_arm.py reads them from here).
 """
 
 from __future__ import annotations

@@ -12,8 +12,8 @@ import numpy as np
 import orjson
 import pytest
 
-from server.experiment import build_simulations
 from server.lesson import load_lesson
+from server.simulations import build_simulations
 from sim.simulate import run
 from tests.server.support import FIXTURE_LESSON, LESSON_ID
 

@@ -3,8 +3,8 @@
 import json
 
 from server import scene
-from server.experiment import build_simulations
 from server.lesson import load_lesson
+from server.simulations import build_simulations
 from tests.conftest import LESSONS
 
 

@@ -9,8 +9,8 @@ import weakref
 import numpy as np
 import pytest
 
-from server.experiment import build_simulations
 from server.lesson import load_lesson
+from server.simulations import build_simulations
 from sim.simulate import run
 from tests.server.support import FIXTURE_LESSON, LESSON_ID
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from server.experiment import build_simulations
 from server.headless import run_headless, summarize
 from server.lesson import load_lesson
+from server.simulations import build_simulations
 from sim.simulate import ParameterError, run
 from sim.systems.arm_friction import ArmFrictionSimulation
 
@@ -34,8 +34,10 @@ def test_step_last_two_seconds_ordering(step_runs):
 
     Per seed the ordering holds on both joints for 9 of seeds 0-9; on seed 3 the standard
     net happens to stick closer to the target on joint 2 (0.0020 vs 0.0039 rad). So we
-    assert: every seed PD >> both NNs, at least 8 of 10 seeds the full ordering, and the
-    mean over seeds on each joint lower for the augmented net by at least 2x.
+    assert: every seed PD >> both NNs (5x), the full ordering on at least 8 of the 10 seeds
+    (it holds on 9: one seed of margin, so a change that breaks it on a second seed
+    fails), and the mean over seeds on each joint lower for the augmented net by at least
+    2x. The lesson text (p000_step) claims the ordering on average, not per seed.
     """
     key = "rms_error_last_2s"
     ok = 0
@@ -120,6 +122,25 @@ def test_fast_bias_without_jump_nodes_is_its_own_switch():
     w2 = bias_only.signals["norm_W2"].start
     assert a[-1, w2] > 0.1 and np.all(b[:, w2] == 0.0)
     assert not np.allclose(a[:, 1:3], b[:, 1:3])
+
+
+def test_on_the_step_the_fast_bias_row_carries_the_gain():
+    """What the jump-nodes lesson says, over seeds 0-4 on the 10 s step (last 2 s RMS):
+    the fast layer's bias row alone (0 jump nodes, fast_bias on) is below 0.25x the
+    standard NN on both joints on every seed (measured at most 0.19x, on seed 3 where the
+    standard net happens to stick close to the target), and below the
+    jump nodes without the bias row (measured 0.34/0.78 mrad against 6.5/13 mrad, seed
+    means). The paper attributes the gain to the jump nodes; it does not separate them."""
+    def tail_rms(values, seed):
+        e = run(ArmFrictionSimulation("nn", values=values, seed=seed), 10.0).signals["e"]
+        return np.sqrt(np.mean(e[-2000:] ** 2, axis=0))
+
+    for seed in range(5):
+        standard = tail_rms({"controller.jump_nodes": 0, "controller.fast_bias": False}, seed)
+        bias_only = tail_rms({"controller.jump_nodes": 0}, seed)
+        nodes_only = tail_rms({"controller.fast_bias": False}, seed)
+        assert np.all(bias_only < 0.25 * standard), (seed, bias_only, standard)
+        assert np.all(bias_only < nodes_only), (seed, bias_only, nodes_only)
 
 
 def test_bad_parameter_values_are_refused_with_the_path():

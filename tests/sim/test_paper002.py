@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from server.experiment import build_simulations
 from server.lesson import load_lesson
+from server.simulations import build_simulations
 from sim.plants.flexible_link import (
     FlexibleLinkParams,
     cantilever_roots,

@@ -1,13 +1,14 @@
 """From a validated lesson experiment to ``sim`` objects (headless runs: server/headless.py).
 
-``build_simulations`` is the one place where lesson keys meet simulation classes, so a
-new paper adds a branch here and a model in server/lesson.py.
+``build_simulations`` is the one place where lesson experiments meet simulation classes
+(through ``server.systems.SYSTEMS``); ``check_against_simulations`` is what
+``adaptlab check`` adds to the schema: control paths and ranges, plotted signals.
 """
 
 from __future__ import annotations
 
-from server.experiments import SYSTEMS
 from server.lesson import Lesson, LessonIssue, line_finder
+from server.systems import SYSTEMS
 from sim.simulate import Simulation
 
 

@@ -1,7 +1,9 @@
-"""Experiment schemas and builders, one module per system (``experiment.system``).
+"""The lesson side of each system (``experiment.system`` in a lesson): one module per
+system with its pydantic experiment model and its builder.
 
 Each module defines a pydantic experiment model whose ``system`` field is a Literal
-and whose ``controllers`` is a mapping name -> controller spec, plus
+and whose ``controllers`` is a mapping name -> controller spec (defaults, ranges and
+descriptions from the system's parameter table, sim/parameters.py), plus
 ``build(experiment, name) -> sim.simulate.Simulation``.  To add a paper, write its
 module and add one line to ``SYSTEMS``.
 """
@@ -13,7 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Union
 
 from pydantic import Field
 
-from server.experiments import dd_arm, flexible_link, mobile_manipulator, two_link_arm, unicycle
+from server.systems import dd_arm, flexible_link, mobile_manipulator, two_link_arm, unicycle
 from sim.simulate import Simulation
 
 #: experiment model -> builder; the model's `system` Literal is the key in lesson files.

@@ -7,10 +7,10 @@ sim/systems/flexible_link.py.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from server.schema_types import (
     Finite,
@@ -24,7 +24,6 @@ from server.schema_types import (
 )
 from sim.controllers.flexible_link_control import GAIN_SETS
 from sim.references import Reference, Sinusoid, Step
-from sim.simulate import ParameterError, coerce
 from sim.systems.flexible_link import TABLE, FlexibleLinkSimulation
 
 FLEX = TABLE  # every default, range and description below comes from the paper's table
@@ -122,8 +121,10 @@ class FlexView(TableModel):
     exaggeration: float = table_field(FLEX, "view.exaggeration")
 
 
-class FlexibleLinkExperiment(Strict):
+class FlexibleLinkExperiment(TableModel):
     """Paper 002 experiment: a single flexible link (SPEC.md section 3)."""
+
+    TABLE, PREFIX = FLEX, ""
 
     system: Literal["flexible_link"]
     plant: FlexPlant = FlexPlant()
@@ -136,15 +137,6 @@ class FlexibleLinkExperiment(Strict):
     duration: float = Field(60.0, gt=0, le=600, description="batch run length [s]")
     seed: int = Field(0, ge=0, le=2**31 - 1)
     view: FlexView = FlexView()
-
-    @field_validator("substeps", "Ts", mode="after")
-    @classmethod
-    def _in_table_range(cls, value: Any, info: ValidationInfo) -> Any:
-        try:
-            coerce(FLEX[str(info.field_name)], value)
-        except ParameterError as exc:
-            raise ValueError(str(exc).removeprefix(f"{info.field_name}: ")) from None
-        return value
 
     @model_validator(mode="after")
     def _ts_multiple_of_dt(self):

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from server.schema_types import Finite, Name, Strict, TableModel, Vec2, run_values, table_field
 from sim.references.unicycle import FigureEight
-from sim.simulate import ParameterError, coerce
+from sim.simulate import ParameterError
 from sim.systems.unicycle import DT, TABLE, UnicycleSimulation, substeps
 
 UNI = TABLE  # every default, range and description of the table models comes from here
@@ -98,8 +98,10 @@ class FigureEightReference(Strict):
     w: float = Field(0.25, gt=0, le=1, description="frequency [rad/s]; a lap is 2 pi / w")
 
 
-class UnicycleExperiment(Strict):
+class UnicycleExperiment(TableModel):
     """Paper 001 experiment: Pioneer 2DX unicycle on a figure eight (SPEC.md section 2)."""
+
+    TABLE, PREFIX = UNI, ""
 
     system: Literal["unicycle"]
     plant: UnicyclePlant = UnicyclePlant()
@@ -112,14 +114,6 @@ class UnicycleExperiment(Strict):
     Ts: float = table_field(UNI, "Ts")
     duration: float = Field(150.0, gt=0, le=600, description="batch run length [s]")
     seed: int = Field(0, ge=0, le=2**31 - 1, description="unused: nothing here is random")
-
-    @field_validator("Ts", mode="after")
-    @classmethod
-    def _ts_in_range(cls, value: float) -> float:
-        try:
-            return coerce(UNI["Ts"], value)
-        except ParameterError as exc:
-            raise ValueError(str(exc).removeprefix("Ts: ")) from None
 
     @model_validator(mode="after")
     def _whole_number_of_steps(self):

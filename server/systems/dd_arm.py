@@ -11,11 +11,10 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from server.schema_types import Finite, Name, NonNeg, Strict, TableModel, run_values, table_field
 from sim.references.dd_arm import LOAD_MODES, LoadSchedule, PointToPoint
-from sim.simulate import ParameterError, coerce
 from sim.systems.dd_arm import TABLE, TABLES, DDArmSimulation
 
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
@@ -129,8 +128,10 @@ class DDReference(Strict):
         return self
 
 
-class DDArmExperiment(Strict):
+class DDArmExperiment(TableModel):
     """Paper 003 experiment: DD arm, load on/off, CT / FLS / SM-NN (SPEC.md section 4)."""
+
+    TABLE, PREFIX = DD, ""
 
     system: Literal["dd_arm"]
     plant: DDPlant = DDPlant()
@@ -141,14 +142,6 @@ class DDArmExperiment(Strict):
     substeps: int = table_field(DD, "substeps")
     duration: float = Field(24.0, gt=0, le=600, description="batch run length [s]")
     seed: int = Field(0, ge=0, le=2**31 - 1)
-
-    @field_validator("substeps")
-    @classmethod
-    def _substeps_in_range(cls, value: int) -> int:
-        try:
-            return int(coerce(DD["substeps"], value))
-        except ParameterError as exc:
-            raise ValueError(str(exc).removeprefix("substeps: ")) from None
 
 
 def build(x: DDArmExperiment, name: str) -> DDArmSimulation:
