@@ -18,9 +18,15 @@ steps:
       builds the holding torque the joint needs.
   - title: "3. Switch the jump nodes off"
     text: |
-      Slide **jump nodes per joint** to 0: the augmented NN becomes a standard NN and its
-      steady-state error grows back towards the ghost's. Slide it back to 3 and press
-      **reset** to see learning from scratch.
+      Slide **jump nodes per joint** to 0. The error hardly changes: the fast layer
+      $W_2$ keeps its bias row ($\bar\varphi_0 = 1$, learnt at the fast rate $E$), and on
+      this step that row alone holds the arm. Now switch **fast bias row** off too: the
+      augmented NN has become the standard NN, and its error grows back towards the
+      ghost's. Press **reset** with the bias row on and 0 jump nodes: measured over
+      seeds 0-4, the bias row alone ends the step within about 1 mrad, as close as the
+      full augmented net, while the jump nodes without the bias row leave 6-13 mrad.
+      On this step it is the fast-learning bias, more than the jump, that does the work;
+      the paper does not separate the two.
   - title: "4. Learning rate of the jump layer"
     text: |
       Change **E**, the learning rate of $W_2$ in (6.29). Too small and the jump is learnt
@@ -45,7 +51,13 @@ controls:
     min: 0
     max: 4
     step: 1
-    help: "0 turns the augmented NN into a standard NN"
+    help: "0 nodes and no fast bias row is the standard NN"
+  - id: fast_bias
+    label: Fast bias row of W2
+    path: controller.fast_bias
+    target: augmented_nn
+    widget: toggle
+    help: "the bias of the jump layer, learnt at rate E (6.29)"
   - id: two_sided
     label: Two-sided jump nodes
     path: controller.two_sided

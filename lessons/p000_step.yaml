@@ -16,7 +16,9 @@ steps:
     text: |
       PD keeps a large steady-state error, the standard NN reduces it but leaves a
       visible error, and the NN with jump nodes is best (Figs. 7.2 and 7.3). Watch the
-      error plot settle.
+      error plot settle. In this simulation that holds on average over the random
+      initial weights $V_1$ (seeds 0-9): on 9 of the 10 seeds per joint, while on one
+      (seed 3) the standard net happens to stick closer on joint 2.
 experiment:
   system: two_link_arm
   reference: {kind: step, amplitude: [1.0, 1.0]}
