@@ -16,6 +16,11 @@ Routes
 ``GET /api/schema``           the lesson JSON Schema (lessons/lesson.schema.json)
 ``GET /api/status``           sessions and scheduler load
 ``WS  /ws/{id}``              a live session (docs/architecture.md §3)
+``GET /openapi.json``         only with ``ADAPTLAB_API_DOCS=true`` (no Swagger/ReDoc pages)
+
+Every HTTP response carries the security headers of server/security.py (a strict
+Content-Security-Policy, nosniff, no framing, no referrer); a path with a control
+character is answered 400; a websocket whose Origin is another site's is refused.
 
 The pieces live in their own modules: the catalogue (server/catalogue.py), the static
 files (server/assets.py), headless runs and their CSV/JSON (server/headless.py), the
@@ -43,6 +48,7 @@ from server.catalogue import LessonCatalog, LessonEntry
 from server.outbox import pump
 from server.protocol import ErrorCode, ProtocolError, encode, finite_json
 from server.scheduler import Hub, ServerFullError
+from server.security import SecurityMiddleware, origin_allowed
 from server.settings import Settings
 
 if TYPE_CHECKING:
@@ -79,11 +85,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         title="Adaptive Control Lab",
         summary="Watch neural networks learn to control robots, live in the browser",
         lifespan=lifespan,
+        # The Swagger and ReDoc pages load from a CDN (classrooms are offline) and a
+        # class has no use for them; the OpenAPI description itself only on request.
+        docs_url=None,
+        redoc_url=None,
+        openapi_url="/openapi.json" if settings.api_docs else None,
     )
     app.state.settings = settings
     app.state.catalog = catalog
     app.state.hub = hub
     app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes)
+    app.add_middleware(SecurityMiddleware)  # added last: the outermost, sees every request
+    refused_origins: set[str] = set()
 
     assets = Assets.from_settings(settings)
     static = assets.static
@@ -196,6 +209,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # -- websocket ----------------------------------------------------------------------
     @app.websocket("/ws/{lesson_id}")
     async def lesson_socket(websocket: WebSocket, lesson_id: str) -> None:
+        origin = websocket.headers.get("origin")
+        if not origin_allowed(origin, websocket.headers.get("host"), settings.allowed_origins):
+            # Accepted only to say why: a close before accept reaches a browser as a bare
+            # 403 (code 1006). No session is created and nothing else is sent.
+            if origin not in refused_origins and len(refused_origins) < 100:
+                refused_origins.add(str(origin))
+                log.warning(
+                    "refused a websocket from origin %.100r for host %.100r (further "
+                    "refusals of this origin are not logged; ADAPTLAB_ALLOWED_ORIGINS "
+                    "admits more origins)",
+                    origin,
+                    websocket.headers.get("host"),
+                )
+            await websocket.accept()
+            await websocket.close(1008, "origin not allowed: open the lesson from this server")
+            return
         await websocket.accept()
 
         async def refuse(code: ErrorCode, message: str, close_code: int) -> None:

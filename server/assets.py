@@ -52,9 +52,13 @@ class AssetFiles:
     def _resolve(self, relative: str) -> Path:
         if self.directory is None or not self.directory.is_dir():
             raise HTTPException(404, "this asset directory is not installed (run `npm ci`)")
-        target = (self.directory / relative).resolve()
-        if not target.is_relative_to(self.directory) or not target.is_file():
-            raise HTTPException(404, f"no file {relative!r}")
+        try:
+            target = (self.directory / relative).resolve()
+            found = target.is_relative_to(self.directory) and target.is_file()
+        except (OSError, ValueError):  # a name too long, a NUL byte: no such file either
+            found = False
+        if not found:
+            raise HTTPException(404, f"no file {relative[:200]!r}")
         return target
 
     def response(self, relative: str, request: Request) -> Response:

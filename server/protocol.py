@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from collections import deque
 from collections.abc import Mapping
@@ -27,6 +28,7 @@ import orjson
 ErrorCode = Literal[
     "too_large",  # message over Settings.max_message_bytes
     "bad_json",  # not JSON text
+    "too_deep",  # arrays/objects nested deeper than MAX_JSON_DEPTH (refused before parsing)
     "non_finite",  # NaN, Infinity or a number that overflows a double
     "bad_message",  # JSON, but not an object with a string "type"
     "unknown_type",  # "type" is not one of play/pause/reset/speed/set
@@ -43,6 +45,10 @@ ErrorCode = Literal[
 ]
 
 ORJSON_OPTIONS: Final = orjson.OPT_SERIALIZE_NUMPY
+
+MAX_JSON_DEPTH: Final = 8
+"""Deepest nesting of arrays and objects a client message may have. A real message is
+one flat object; the limit only stops a crafted one from costing recursion."""
 
 
 # ---------------------------------------------------------------------------------------
@@ -224,6 +230,32 @@ def _contains_non_finite(value: Any) -> bool:
     return False
 
 
+_JSON_STRING: Final = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
+_BRACKETS_ONLY: Final = (
+    bytes.maketrans(b"{}", b"[]"),
+    bytes(c for c in range(256) if c not in b"[]{}"),
+)
+
+
+def too_deep(raw: bytes, limit: int = MAX_JSON_DEPTH) -> bool:
+    """Whether the JSON text ``raw`` nests arrays/objects deeper than ``limit``.
+
+    A scan before parsing, at C speed: strings are dropped, everything but brackets is
+    deleted and ``{}`` written as ``[]``; then each pass removes every innermost ``[]``
+    (one level). A ``[]`` left after ``limit`` passes was nested deeper. Unbalanced
+    brackets are left to the parser, which calls them ``bad_json``.
+    """
+    if raw.count(b"[") + raw.count(b"{") <= limit:
+        return False
+    text = _JSON_STRING.sub(b"", raw).translate(*_BRACKETS_ONLY)
+    for _ in range(limit):
+        shorter = text.replace(b"[]", b"")
+        if len(shorter) == len(text):
+            return False
+        text = shorter
+    return b"[]" in text
+
+
 def _loads(raw: str | bytes) -> Any:
     """Parse JSON text; say ``non_finite`` rather than ``bad_json`` where that is the cause."""
     try:
@@ -257,6 +289,7 @@ def parse_client_message(
     raw: str | bytes,
     *,
     max_bytes: int = 4096,
+    max_depth: int = MAX_JSON_DEPTH,
     min_speed: float = 0.25,
     max_speed: float = 10.0,
 ) -> ClientMessage:
@@ -266,15 +299,22 @@ def parse_client_message(
     ----------
     raw : the text (or bytes) as received.
     max_bytes : largest accepted size [bytes, UTF-8].
+    max_depth : deepest accepted nesting of arrays/objects (checked before parsing).
     min_speed, max_speed : accepted range of ``speed`` [x real time].
 
     Raises
     ------
     ProtocolError : with the code of the first problem found.
     """
-    size = len(raw.encode("utf-8", "surrogatepass")) if isinstance(raw, str) else len(raw)
+    encoded = raw.encode("utf-8", "surrogatepass") if isinstance(raw, str) else raw
+    size = len(encoded)
     if size > max_bytes:
         raise ProtocolError("too_large", f"message is {size} bytes; the limit is {max_bytes}")
+    if too_deep(encoded, max_depth):
+        raise ProtocolError(
+            "too_deep",
+            f"arrays/objects may nest at most {max_depth} deep; a message is one flat object",
+        )
     data = _loads(raw)
     if not isinstance(data, dict):
         raise ProtocolError("bad_message", "a message must be a JSON object with a 'type'")

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import ipaddress
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 """The directory holding ``server/``, ``static/``, ``lessons/`` (the source tree or the
@@ -117,6 +117,18 @@ class Settings(BaseSettings):
     )
     gzip_min_bytes: int = Field(1000, ge=0, description="HTTP responses above this are gzipped.")
 
+    api_docs: bool = Field(
+        False,
+        description="Serve the OpenAPI description at /openapi.json (never the Swagger or "
+        "ReDoc pages: they load from a CDN, and classrooms are offline).",
+    )
+    allowed_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="Comma-separated page origins (http://host:port or host:port) whose "
+        "pages may open a lesson websocket besides the server's own Host, e.g. behind a "
+        "reverse proxy that rewrites Host. Compared without the scheme.",
+    )
+
     @field_validator("host")
     @classmethod
     def _host_is_an_address(cls, value: str) -> str:
@@ -128,6 +140,25 @@ class Settings(BaseSettings):
             ipaddress.ip_address(value)
         except ValueError as exc:
             raise ValueError(f"host must be an IP address or 'localhost', not {value!r}") from exc
+        return value
+
+    @field_validator("allowed_origins", mode="before")
+    @classmethod
+    def _origins(cls, value: object) -> object:
+        # From the environment: "http://lab.school:80,10.0.0.5:8000" (no JSON list).
+        if isinstance(value, str):
+            value = [part.strip() for part in value.split(",") if part.strip()]
+        return value
+
+    @field_validator("allowed_origins")
+    @classmethod
+    def _origins_are_origins(cls, value: list[str]) -> list[str]:
+        for entry in value:
+            rest = entry.split("://", 1)[-1].rstrip("/")
+            if not rest or any(c in rest for c in "/?#@ "):
+                raise ValueError(
+                    f"allowed_origins: {entry!r} is not an origin (http://host:port or host:port)"
+                )
         return value
 
     @field_validator("frame_hz")

@@ -220,6 +220,9 @@ export class ControlPanel {
     this.container = container;
     this.send = send;
     this.controls = new Map();
+    // Enter in a number field must not submit (reload) the page; no inline handler,
+    // the Content-Security-Policy allows no inline script.
+    container.addEventListener("submit", (ev) => ev.preventDefault());
   }
 
   build(hello) {

@@ -2,11 +2,19 @@
 //
 // The server owns the whole session state, so reconnecting is simple: open a
 // new socket, and the new `hello` it sends rebuilds the page. We only need to
-// tell the student that the link is down and retry with a growing delay, so a
-// restarting server is not hammered by every laptop in the classroom at once.
+// tell the student that the link is down and retry with a growing, jittered
+// delay, so a restarting server is not hammered by every laptop in the classroom
+// at the same instant: the first retry comes 0.5-1.5 s after the loss, then the
+// base doubles (1, 2, 4, ... s) and each delay is the base times a random factor
+// in [0.5, 1.5), never more than 10 s.
 
-const MIN_DELAY_MS = 500;
+const FIRST_BASE_MS = 1000;
 const MAX_DELAY_MS = 10000;
+const MAX_BASE_MS = MAX_DELAY_MS / 1.5; // base x 1.5 stays within the cap: no pile-up at 10 s
+
+export function jitteredDelay(baseMs, random = Math.random) {
+  return Math.min(MAX_DELAY_MS, baseMs * (0.5 + random()));
+}
 
 export function lessonSocketUrl(lessonId) {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
@@ -19,7 +27,7 @@ export class LessonConnection {
     this.url = url;
     this.handlers = handlers;
     this.socket = null;
-    this.delay = MIN_DELAY_MS;
+    this.base = FIRST_BASE_MS;
     this.timer = null;
     this.closedByUs = false;
   }
@@ -29,7 +37,7 @@ export class LessonConnection {
     const socket = new WebSocket(this.url);
     this.socket = socket;
     socket.addEventListener("open", () => {
-      this.delay = MIN_DELAY_MS;
+      this.base = FIRST_BASE_MS;
       this.handlers.onOpen?.();
     });
     socket.addEventListener("message", (ev) => {
@@ -51,8 +59,8 @@ export class LessonConnection {
   }
 
   scheduleReconnect() {
-    const delay = this.delay;
-    this.delay = Math.min(this.delay * 2, MAX_DELAY_MS);
+    const delay = Math.round(jitteredDelay(this.base));
+    this.base = Math.min(this.base * 2, MAX_BASE_MS);
     this.handlers.onLost?.(delay);
     this.timer = setTimeout(() => this.connect(), delay);
   }

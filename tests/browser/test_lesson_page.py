@@ -8,7 +8,8 @@ What is checked is what a student would notice: the catalogue lists the lessons,
 3D view draws a moving robot, plot samples stream in, moving the jump-nodes control
 with the keyboard is applied by the server and shown, reset rewinds, a server restart
 is survived, and the page never talks to anything but the lab server (classrooms are
-offline: a CDN reference would break them).
+offline: a CDN reference would break them) nor does anything its Content-Security-Policy
+forbids (a violation is reported, and the page would be broken where it happened).
 
 Set ``ADAPTLAB_TEST_URL=http://127.0.0.1:PORT`` to run against a server that is
 already running instead of starting one.
@@ -151,6 +152,16 @@ def browser():
             b.close()
 
 
+# Installed before any page script runs (Playwright's init scripts are not subject to
+# the page's CSP): every CSP violation becomes one console line with a known prefix.
+_REPORT_CSP_VIOLATIONS_JS = """
+document.addEventListener("securitypolicyviolation", (e) => {
+  console.warn(`CSP violation: ${e.violatedDirective} blocked ${e.blockedURI || "inline"}`
+    + ` at ${e.sourceFile || "?"}:${e.lineNumber} (${(e.sample || "").slice(0, 60)})`);
+});
+"""
+
+
 class Watched:
     """A page plus everything it did on the network and in the console."""
 
@@ -160,6 +171,17 @@ class Watched:
         self.failed: list[str] = []
         self.bad_responses: list[str] = []
         self.console_errors: list[str] = []
+        self.csp_violations: list[str] = []
+        self.csp_headers: list[str] = []
+        page.add_init_script(_REPORT_CSP_VIOLATIONS_JS)
+        page.on("console", self._on_console)
+        page.on(
+            "response",
+            lambda r: (
+                r.request.resource_type == "document"
+                and self.csp_headers.append(r.headers.get("content-security-policy", ""))
+            ),
+        )
         page.on("request", lambda r: self.requests.append(r.url))
         page.on("websocket", lambda ws: self.requests.append(ws.url))
         page.on("requestfailed", lambda r: self.failed.append(f"{r.url}: {r.failure}"))
@@ -170,8 +192,19 @@ class Watched:
         page.on("console", lambda m: m.type == "error" and self.console_errors.append(m.text))
         page.on("pageerror", lambda e: self.console_errors.append(f"uncaught: {e}"))
 
+    def _on_console(self, message) -> None:
+        text = message.text
+        # Chromium's own report ("Refused to ... Content Security Policy ...") and ours.
+        if text.startswith("CSP violation:") or "Content Security Policy" in text:
+            self.csp_violations.append(text)
+
     def assert_clean(self) -> None:
-        """Only loopback was contacted, nothing failed, nothing was logged as an error."""
+        """Only loopback was contacted, nothing failed, nothing was logged as an error,
+        and the page, served with a Content-Security-Policy, violated none of it."""
+        assert self.csp_headers and all("default-src 'self'" in h for h in self.csp_headers), (
+            f"a page came without the Content-Security-Policy: {self.csp_headers}"
+        )
+        assert not self.csp_violations, f"CSP violations: {self.csp_violations}"
         outside = []
         for url in self.requests:
             parts = urlsplit(url)
