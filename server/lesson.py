@@ -13,13 +13,24 @@ these models by ``python -m server.lesson --schema`` and checked by a test.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import Field, ValidationError, field_validator, model_validator
 
+from server.lesson_file import (
+    MAX_ISSUES,
+    LessonError,
+    LessonIssue,
+    capped,
+    line_of,
+    load_yaml,
+    read_file,
+    read_text,
+    shorten,
+)
 from server.schema_types import Finite, Name, Strict
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "lessons" / "lesson.schema.json"
@@ -33,6 +44,13 @@ from server.systems import Experiment  # noqa: E402  (the union of every system)
 class Option(Strict):
     value: str | float | bool
     label: str
+
+    @field_validator("value")
+    @classmethod
+    def _finite(cls, v):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError("an option's value must be a finite number")
+        return v
 
 
 class Control(Strict):
@@ -60,6 +78,14 @@ class Control(Strict):
                 raise ValueError(f"a {self.widget} needs min and max")
             if self.min >= self.max:
                 raise ValueError(f"min ({self.min}) must be below max ({self.max})")
+        if self.min is not None and self.max is not None and self.min < self.max:
+            span = self.max - self.min
+            if not math.isfinite(span):
+                raise ValueError(f"the range [{self.min:g}, {self.max:g}] is too wide")
+            if self.step is not None and self.step > span:
+                raise ValueError(
+                    f"step ({self.step:g}) is larger than the range [{self.min:g}, {self.max:g}]"
+                )
         if self.widget == "select" and not self.options:
             raise ValueError("a select needs options")
         return self
@@ -125,82 +151,8 @@ class Lesson(Strict):
 
 
 # ---------------------------------------------------------------------------------------
-# Loading with locations
+# Validation with locations (reading the file within limits: server/lesson_file.py)
 # ---------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class LessonIssue:
-    file: str
-    line: int
-    path: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}: {self.path or '(top)'}: {self.message}"
-
-
-class LessonError(Exception):
-    """Every problem found in one lesson file."""
-
-    def __init__(self, issues: list[LessonIssue]):
-        self.issues = issues
-        super().__init__("\n".join(str(i) for i in issues))
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys (a silent overwrite loses the first)."""
-
-
-def _compose_checked(text: str, file: str) -> yaml.Node | None:
-    node = yaml.compose(text, Loader=_UniqueKeyLoader)
-    issues = []
-
-    def walk(n, path):
-        if isinstance(n, yaml.MappingNode):
-            seen = {}
-            for k, v in n.value:
-                key = k.value
-                if key in seen:
-                    issues.append(
-                        LessonIssue(
-                            file,
-                            k.start_mark.line + 1,
-                            ".".join(path + [str(key)]),
-                            f"duplicate key (first on line {seen[key]})",
-                        )
-                    )
-                seen[key] = k.start_mark.line + 1
-                walk(v, path + [str(key)])
-        elif isinstance(n, yaml.SequenceNode):
-            for i, v in enumerate(n.value):
-                walk(v, path + [str(i)])
-
-    if node is not None:
-        walk(node, [])
-    if issues:
-        raise LessonError(issues)
-    return node
-
-
-def _line_of(node: yaml.Node | None, loc: tuple) -> int:
-    """Line (1-based) of the deepest YAML node on the pydantic error location."""
-    line = 1 if node is None else node.start_mark.line + 1
-    for part in loc:
-        if isinstance(node, yaml.MappingNode):
-            for k, v in node.value:
-                if k.value == part:
-                    node, line = v, k.start_mark.line + 1
-                    break
-            else:
-                continue  # a union tag or a missing key: stay on the parent
-        elif isinstance(node, yaml.SequenceNode) and isinstance(part, int):
-            if part < len(node.value):
-                node = node.value[part]
-                line = node.start_mark.line + 1
-        else:
-            continue
-    return line
-
-
 def _clean_loc(loc: tuple, data: Any) -> str:
     """Key path as the instructor wrote it: drop pydantic's union-tag segments (a segment
     that is not a key of the data and is not the last, e.g. the "nn" of a controller)."""
@@ -232,45 +184,40 @@ def _message(err: Any) -> str:
         return "required key is missing"
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
+    msg = re.sub(r"'([^']{57})[^']{4,}'", r"'\1...'", msg)  # e.g. a long "Input tag '...'"
     if "input" in err and err["type"] not in ("missing",) and not isinstance(err["input"], dict):
-        return f"{msg} (got {err['input']!r})"
+        return f"{msg} (got {shorten(err['input'])})"
     return msg
 
 
-def line_finder(file: str):
-    """A function mapping a key path (e.g. ("controls", 2, "path")) to its line in
-    ``file``; 0 for every path when the file cannot be read or parsed."""
-    try:
-        node = _compose_checked(Path(file).read_text(encoding="utf-8"), file)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, LessonError):
-        node = None
-    return lambda loc: 0 if node is None else _line_of(node, tuple(loc))
-
-
-def parse_lesson(text: str, file: str = "<lesson>", data_override: Any = None) -> Lesson:
-    """Validate lesson text; raises LessonError listing every problem with its line."""
-    try:
-        node = _compose_checked(text, file)
-        data = yaml.load(text, Loader=_UniqueKeyLoader) if data_override is None else data_override
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark else 1
-        raise LessonError([LessonIssue(file, line, "", f"YAML syntax: {exc.problem}")]) from None
+def parse_lesson(text: str | bytes, file: str = "<lesson>", data_override: Any = None) -> Lesson:
+    """Validate lesson text; raises LessonError listing every problem with its line, and
+    nothing else (a file beyond the limits above is refused before it is parsed)."""
+    if isinstance(text, bytes):
+        text = read_text(text, file)
+    node, data = load_yaml(text, file)
+    if data_override is not None:
+        data = data_override
     if not isinstance(data, dict):
         raise LessonError([LessonIssue(file, 1, "", "a lesson must be a mapping of keys")])
     try:
         return Lesson.model_validate(data)
     except ValidationError as exc:
+        errors = exc.errors()
         issues = [
             LessonIssue(
                 file,
-                _line_of(node, tuple(err["loc"])),
+                line_of(node, tuple(err["loc"])),
                 _clean_loc(tuple(err["loc"]), data),
                 _message(err),
             )
-            for err in exc.errors()
+            for err in errors[:MAX_ISSUES]
         ]
-        raise LessonError(issues) from None
+        raise LessonError(capped(issues, len(errors))) from None
+    except Exception as exc:  # noqa: BLE001 - a validator's bug must not escape unlocated
+        raise LessonError(
+            [LessonIssue(file, 1, "", f"cannot check this lesson ({type(exc).__name__}: {exc})")]
+        ) from None
 
 
 def load_lesson(path: str | Path, overrides: list[str] | None = None) -> Lesson:
@@ -279,13 +226,10 @@ def load_lesson(path: str | Path, overrides: list[str] | None = None) -> Lesson:
     file = str(path)
     if not path.is_file():
         raise LessonError([LessonIssue(file, 0, "", "no such lesson file")])
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LessonError([LessonIssue(file, 0, "", f"cannot read the file: {exc}")]) from None
+    text = read_file(path, file)
     data = None
     if overrides:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)
+        _, data = load_yaml(text, file)
         for item in overrides:
             apply_override(data, item, file)
     return parse_lesson(text, file, data)
@@ -296,7 +240,12 @@ def apply_override(data: Any, item: str, file: str = "--set") -> None:
     if "=" not in item:
         raise LessonError([LessonIssue(file, 0, item, "expected key.path=value")])
     key, raw = item.split("=", 1)
-    value = yaml.safe_load(raw)
+    try:
+        _, value = load_yaml(raw, file)
+    except LessonError as exc:
+        raise LessonError(
+            [LessonIssue(file, 0, key, f"--set value: {i.message}") for i in exc.issues]
+        ) from None
     parts = key.strip().split(".")
     cur = data
     for i, part in enumerate(parts):

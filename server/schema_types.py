@@ -63,6 +63,8 @@ class TableModel(Strict):
             coerce(cls.TABLE[path], value)
         except ParameterError as exc:
             raise ValueError(str(exc).removeprefix(f"{path}: ")) from None
+        except OverflowError:  # an integer too large for a float, e.g. 10**400
+            raise ValueError("value is far outside the range") from None
         return value
 
 

@@ -7,7 +7,8 @@
 
 from __future__ import annotations
 
-from server.lesson import Lesson, LessonIssue, line_finder
+from server.lesson import Lesson
+from server.lesson_file import LessonIssue, line_finder
 from server.systems import SYSTEMS
 from sim.simulate import Simulation
 

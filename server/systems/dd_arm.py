@@ -138,7 +138,7 @@ class DDArmExperiment(TableModel):
     load: DDLoad = DDLoad()
     reference: DDReference = DDReference()
     controllers: dict[Name, DDController] = Field(min_length=1, description="name -> controller")
-    dt: float = Field(1e-3, gt=0, le=0.01, description="controller sample Ts [s] [A]")
+    dt: float = Field(1e-3, ge=1e-4, le=0.01, description="controller sample Ts [s] [A]")
     substeps: int = table_field(DD, "substeps")
     duration: float = Field(24.0, gt=0, le=600, description="batch run length [s]")
     seed: int = Field(0, ge=0, le=2**31 - 1)

@@ -131,7 +131,7 @@ class FlexibleLinkExperiment(TableModel):
     friction: FlexFriction = FlexFriction()
     reference: FlexReference = FlexSinusoid(kind="sinusoid")
     controllers: dict[Name, FlexController] = Field(min_length=1, description="name -> controller")
-    dt: float = Field(1e-3, gt=0, le=0.005, description="output row step [s]")
+    dt: float = Field(1e-3, ge=1e-4, le=0.005, description="output row step [s]")
     substeps: int = table_field(FLEX, "substeps")
     Ts: float = table_field(FLEX, "Ts")
     duration: float = Field(60.0, gt=0, le=600, description="batch run length [s]")
@@ -140,8 +140,8 @@ class FlexibleLinkExperiment(TableModel):
 
     @model_validator(mode="after")
     def _ts_multiple_of_dt(self):
-        ratio = self.Ts / self.dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        ratio = self.Ts / self.dt  # finite: dt >= 1e-4, but check before round()
+        if not (math.isfinite(ratio) and ratio >= 0.5 and abs(ratio - round(ratio)) <= 1e-9):
             raise ValueError(f"Ts = {self.Ts} s must be a whole multiple of dt = {self.dt} s")
         return self
 

@@ -79,7 +79,7 @@ class MobileManipulatorExperiment(Strict):
     reference: HelixSpec = HelixSpec()
     force: ForceSpec = ForceSpec()
     controllers: dict[Name, ANNCController] = Field(min_length=1, description="name -> ANNC")
-    dt: float = Field(1e-3, gt=0, le=0.01, description="output row step [s]")
+    dt: float = Field(1e-3, ge=1e-4, le=0.01, description="output row step [s]")
     substeps: int = Field(
         2, ge=1, le=100, description="integration steps per row (h = dt/substeps = 0.5 ms)"
     )

@@ -179,7 +179,7 @@ class ArmExperiment(Strict):
     reference: ArmReference = StepReference(kind="step")
     disturbance: TorquePulseSpec | None = None
     controllers: dict[Name, ArmController] = Field(min_length=1, description="name -> controller")
-    dt: float = Field(1e-3, gt=0, le=0.01, description="fixed step [s]")
+    dt: float = Field(1e-3, ge=1e-4, le=0.01, description="fixed step [s]")
     duration: float = Field(10.0, gt=0, le=600, description="batch run length [s]")
     seed: int = Field(0, ge=0, le=2**31 - 1)
 

@@ -110,7 +110,7 @@ class UnicycleExperiment(TableModel):
     controllers: dict[Name, UnicycleController] = Field(
         min_length=1, description="name -> controller"
     )
-    dt: float = Field(DT, gt=0, le=0.05, description="plant RK4 step [s]")
+    dt: float = Field(DT, ge=1e-4, le=0.05, description="plant RK4 step [s]")
     Ts: float = table_field(UNI, "Ts")
     duration: float = Field(150.0, gt=0, le=600, description="batch run length [s]")
     seed: int = Field(0, ge=0, le=2**31 - 1, description="unused: nothing here is random")

@@ -1,0 +1,8 @@
+# Regression: a step larger than the range
+title: t
+experiment:
+  system: two_link_arm
+  controllers:
+    pd: {kind: pd}
+controls:
+  - {id: ki, label: Ki, path: controller.Kv, widget: slider, min: 0, max: 400, step: 500}

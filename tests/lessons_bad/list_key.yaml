@@ -1,0 +1,2 @@
+# Regression: TypeError: a list as a mapping key
+{[1, 2]: a, [1, 2]: b}
