@@ -8,15 +8,11 @@ from __future__ import annotations
 
 import http.client
 import logging
-import socket
-import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import orjson
 import pytest
-import uvicorn
 from starlette.websockets import WebSocketDisconnect
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
@@ -26,7 +22,7 @@ from server.app import create_app
 from server.protocol import MAX_JSON_DEPTH, ProtocolError, parse_client_message, too_deep
 from server.security import CONTENT_SECURITY_POLICY, origin_allowed
 from server.settings import Settings
-from tests.server.support import LESSON_ID, make_settings
+from tests.server.support import LESSON_ID, make_settings, serve_on_loopback
 
 EXPECTED_HEADERS = {
     "content-security-policy": CONTENT_SECURITY_POLICY,
@@ -232,21 +228,8 @@ def test_deep_nesting_gets_its_own_error_and_the_session_carries_on(
 @pytest.fixture
 def live_server(lessons_dir: Path) -> Iterator[int]:
     """The port of a uvicorn server on 127.0.0.1, in a thread."""
-    app = create_app(make_settings(lessons_dir, warm_up=False))
-    listener = socket.socket()
-    listener.bind(("127.0.0.1", 0))
-    port = listener.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [listener]}, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not server.started:
-        assert time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.05)
-    yield port
-    server.should_exit = True
-    thread.join(timeout=10)
-    listener.close()
+    with serve_on_loopback(create_app(make_settings(lessons_dir, warm_up=False))) as port:
+        yield port
 
 
 def test_on_the_wire_nul_paths_are_400_with_headers(live_server: int) -> None:

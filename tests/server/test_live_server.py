@@ -7,18 +7,16 @@ the others, and its backlog must stay bounded (frames merged, not queued).
 from __future__ import annotations
 
 import socket
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import orjson
 import pytest
-import uvicorn
 from websockets.sync.client import connect
 
 from server.app import create_app
-from tests.server.support import LESSON_ID, make_settings
+from tests.server.support import LESSON_ID, make_settings, serve_on_loopback
 
 
 @pytest.fixture
@@ -29,22 +27,8 @@ def live_server(lessons_dir: Path) -> Iterator[tuple[str, object]]:
     client that stops reading fills its TCP window in a second instead of megabytes later.
     """
     app = create_app(make_settings(lessons_dir, frame_hz=50.0))
-    listener = socket.socket()
-    listener.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 8192)
-    listener.bind(("127.0.0.1", 0))
-    port = listener.getsockname()[1]
-    config = uvicorn.Config(app, log_level="warning")
-    server = uvicorn.Server(config)
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [listener]}, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not server.started:
-        assert time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.05)
-    yield f"ws://127.0.0.1:{port}", app
-    server.should_exit = True
-    thread.join(timeout=10)
-    listener.close()
+    with serve_on_loopback(app, send_buffer=8192) as port:
+        yield f"ws://127.0.0.1:{port}", app
 
 
 def test_a_client_that_stops_reading_does_not_slow_the_others(live_server) -> None:
