@@ -140,6 +140,12 @@ class _Composer:
                 "a lesson is far smaller",
             )
 
+    def _tag(self, ev: Any, kind: type, value: str | None) -> str:
+        """The event's explicit tag, or the one YAML's implicit rules give it."""
+        if ev.tag is None or ev.tag == "!":
+            return self.resolver.resolve(kind, value, ev.implicit)
+        return ev.tag
+
     def node(self, depth: int) -> yaml.Node:
         try:
             return self._node(depth)
@@ -172,16 +178,12 @@ class _Composer:
                 raise _RefusedError(
                     line, f"a value of {len(ev.value)} characters (at most {MAX_STRING})"
                 )
-            tag = ev.tag
-            if tag is None or tag == "!":
-                tag = self.resolver.resolve(yaml.ScalarNode, ev.value, ev.implicit)
+            tag = self._tag(ev, yaml.ScalarNode, ev.value)
             node = yaml.ScalarNode(tag, ev.value, ev.start_mark, ev.end_mark, style=ev.style)
             if ev.anchor is not None:
                 self.anchors[ev.anchor] = node
         elif isinstance(ev, yaml.SequenceStartEvent):
-            tag = ev.tag
-            if tag is None or tag == "!":
-                tag = self.resolver.resolve(yaml.SequenceNode, None, ev.implicit)
+            tag = self._tag(ev, yaml.SequenceNode, None)
             seq = yaml.SequenceNode(tag, [], ev.start_mark, None, flow_style=ev.flow_style)
             node = self._open(seq, ev.anchor)
             while not self.events.check_event(yaml.SequenceEndEvent):
@@ -190,9 +192,7 @@ class _Composer:
                 self.path.pop()
             seq.end_mark = self.events.get_event().end_mark
         elif isinstance(ev, yaml.MappingStartEvent):
-            tag = ev.tag
-            if tag is None or tag == "!":
-                tag = self.resolver.resolve(yaml.MappingNode, None, ev.implicit)
+            tag = self._tag(ev, yaml.MappingNode, None)
             mapping = yaml.MappingNode(tag, [], ev.start_mark, None, flow_style=ev.flow_style)
             node = self._open(mapping, ev.anchor)
             seen: dict[str, int] = {}

@@ -131,7 +131,6 @@ def matmul(A, B, C):
             C[i, j] = acc
 
 
-
 def rotation_y(angle: float) -> np.ndarray:
     """(4, 4) rotation by ``angle`` [rad] about y."""
     c, s = math.cos(angle), math.sin(angle)
