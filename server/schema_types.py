@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from sim.parameters import Table
 from sim.simulate import ParameterError, coerce
@@ -47,11 +47,25 @@ class TableModel(Strict):
     (just ``key`` when PREFIX is empty: the experiment's own keys such as ``Ts``).
 
     Every such value is checked with the live simulation's own check
-    (``sim.simulate.coerce``), so a lesson accepts exactly what ``sim.set`` accepts.
+    (``sim.simulate.coerce``), so a lesson accepts exactly what ``sim.set`` accepts; as
+    there, a single number for a vector parameter means that number for every component.
     """
 
     TABLE: ClassVar[Table]
     PREFIX: ClassVar[str]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _broadcast_scalars(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        out = dict(data)
+        for key, value in data.items():
+            path = f"{cls.PREFIX}.{key}" if cls.PREFIX else str(key)
+            vector = path in cls.TABLE and cls.TABLE[path].kind == "vector"
+            if vector and isinstance(value, int | float) and not isinstance(value, bool):
+                out[key] = [value] * cls.TABLE[path].width
+        return out
 
     @field_validator("*", mode="after")
     @classmethod

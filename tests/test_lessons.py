@@ -55,6 +55,19 @@ def test_unknown_key_names_line_and_path(tmp_path):
     assert str(issue).startswith(f"{tmp_path / 'bad.yaml'}:5: experiment.controllers.pd.gain:")
 
 
+def test_a_number_for_a_vector_parameter_means_every_component(tmp_path):
+    """As the live sim.set does: Kv: 30 is Kv: [30, 30] (and a --set override likewise)."""
+    f = tmp_path / "scalar.yaml"
+    f.write_text(GOOD.replace("    pd: {kind: pd}", "    pd: {kind: pd, Kv: 30}"))
+    assert load_lesson(f).experiment.controllers["pd"].Kv == [30, 30]
+    over = load_lesson(f, overrides=["experiment.controllers.pd.Kv=12.5"])
+    assert over.experiment.controllers["pd"].Kv == [12.5, 12.5]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(GOOD.replace("    pd: {kind: pd}", "    pd: {kind: pd, Kv: -1}"))
+    with pytest.raises(LessonError, match=r"controllers\.pd\.Kv: \[-1, -1\] is outside"):
+        load_lesson(bad)
+
+
 def test_wrong_type(tmp_path):
     text = GOOD + "  dt: fast\n"
     (issue,) = _issues(tmp_path, text)
