@@ -18,14 +18,15 @@ steps:
       builds the holding torque the joint needs.
   - title: "3. Switch the jump nodes off"
     text: |
-      Slide **jump nodes per joint** to 0. The error hardly changes: the fast layer
-      $W_2$ keeps its bias row ($\bar\varphi_0 = 1$, learnt at the fast rate $E$), and on
-      this step that row alone holds the arm. Now switch **fast bias row** off too: the
-      augmented NN has become the standard NN, and its error grows back towards the
-      ghost's. Press **reset** with the bias row on and 0 jump nodes: measured over
-      seeds 0-4, the bias row alone ends the step within about 1 mrad, as close as the
-      full augmented net, while the jump nodes without the bias row leave 6-13 mrad.
-      On this step it is the fast-learning bias, more than the jump, that does the work;
+      Slide **jump nodes per joint** to 0, even switch **fast bias row** off: the arm
+      stays within a few mrad, because by now the sigmoid layer has learnt the holding
+      torque too. The difference shows when learning starts from scratch. Set 0 jump
+      nodes with the bias row on and press **reset**: the bias row of $W_2$
+      ($\bar\varphi_0 = 1$, learnt at the fast rate $E$) alone ends the step within about
+      1 mrad, as close as the full augmented net (measured over seeds 0-4). Switch the
+      bias row off as well and reset: that is the standard NN, and the solid arm now
+      moves exactly like the ghost. Jump nodes without the bias row leave 6-13 mrad. On
+      this step it is the fast-learning bias, more than the jump, that does the work;
       the paper does not separate the two.
   - title: "4. Learning rate of the jump layer"
     text: |
