@@ -15,6 +15,7 @@ Routes
 ``GET /api/lessons/{id}/run`` headless run, every signal as CSV or JSON
 ``GET /api/schema``           the lesson JSON Schema (lessons/lesson.schema.json)
 ``GET /api/status``           sessions and scheduler load
+``/api/me``, ``/api/instructor/grades.csv``  students and the gradebook (server/classroom.py)
 ``WS  /ws/{id}``              a live session (docs/architecture.md §3)
 ``GET /openapi.json``         only with ``ADAPTLAB_API_DOCS=true`` (no Swagger/ReDoc pages)
 
@@ -45,11 +46,14 @@ from starlette.middleware.gzip import GZipMiddleware
 
 from server.assets import Assets
 from server.catalogue import LessonCatalog, LessonEntry
+from server.classroom import Classroom
+from server.classroom import add_routes as add_classroom_routes
 from server.outbox import pump
 from server.protocol import ErrorCode, ProtocolError, encode, finite_json
 from server.scheduler import Hub, ServerFullError
 from server.security import SecurityMiddleware, origin_allowed
 from server.settings import Settings
+from server.tasks import public_task
 
 if TYPE_CHECKING:
     from server.lesson import Lesson
@@ -70,9 +74,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return build_simulations(experiment, names)
 
     hub = Hub(settings, build)
+    classroom = Classroom(settings)
+    hub.store = classroom.store
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        await asyncio.to_thread(classroom.start)
         hub.start()
         if settings.warm_up:
             hub.warm_up(e.lesson for e in catalog.refresh().values() if e.lesson is not None)
@@ -94,6 +101,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.catalog = catalog
     app.state.hub = hub
+    app.state.classroom = classroom
     app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes)
     app.add_middleware(SecurityMiddleware)  # added last: the outermost, sees every request
     refused_origins: set[str] = set()
@@ -152,6 +160,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         """The validated lesson as JSON (the YAML's content with defaults filled in)."""
         lesson = lesson_or_error(lesson_id)
         data = lesson.model_dump(mode="json")
+        # A task's check, answer, correct options and solution never leave the server.
+        for step, model in zip(data["steps"], lesson.steps, strict=True):
+            step["tasks"] = [public_task(task) for task in model.tasks]
+        data["variants"] = [
+            {"path": v.path, "label": v.label, "unit": v.unit} for v in lesson.variants if v.show
+        ]
         data["id"] = lesson_id
         data["runs"] = lesson.runs
         return Response(orjson.dumps(data), media_type="application/json")
@@ -201,6 +215,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         body = finite_json(result.to_json(), "run")
         return Response(body, media_type="application/json", headers=headers)
 
+    add_classroom_routes(app, classroom, catalog, hub)
+
     @app.get("/api/status")
     def status() -> dict[str, Any]:
         """How loaded the server is: sessions, tick time, share of real time granted."""
@@ -241,7 +257,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             await refuse("broken_lesson", entry.error or "the lesson file does not load", 4422)
             return
         try:
-            session = await hub.open(lesson_id, entry.lesson)
+            student = await classroom.context(websocket, entry)
+            session = await hub.open(lesson_id, entry.lesson, student)
         except ServerFullError as exc:
             await refuse("server_full", f"{exc}; try again in a minute", 1013)
             return
@@ -284,6 +301,7 @@ def run_server(
     on as ADAPTLAB_* variables.
     """
     import os
+    import secrets
 
     import uvicorn
 
@@ -294,8 +312,19 @@ def run_server(
         overrides["port"] = port
     if lessons_dir is not None:
         overrides["lessons_dir"] = Path(lessons_dir)
+    if not os.environ.get("ADAPTLAB_INSTRUCTOR_TOKEN"):
+        # One token for every worker process; printed for the instructor only.
+        os.environ["ADAPTLAB_INSTRUCTOR_TOKEN"] = secrets.token_urlsafe(24)
     settings = Settings(**overrides)  # validates before anything starts
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    shown_host = "127.0.0.1" if settings.host in ("0.0.0.0", "::") else settings.host
+    print(
+        f"adaptlab: students open http://{shown_host}:{settings.port}/ ; the instructor's "
+        f"gradebook is http://{shown_host}:{settings.port}/api/instructor/grades.csv"
+        f"?token={settings.instructor_token} (keep this token to yourself); data in "
+        f"{settings.data_dir}",
+        flush=True,
+    )
     options: dict[str, Any] = {
         "host": settings.host,
         "port": settings.port,

@@ -9,11 +9,14 @@ every lesson route of server/app.py.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from server.tasks import lesson_tasks
 
 if TYPE_CHECKING:
     from server.lesson import Lesson
@@ -29,6 +32,7 @@ class LessonEntry:
     path: Path
     mtime_ns: int
     lesson: Lesson | None = None
+    sha256: str = ""  # of the file's bytes: which text of the lesson an attempt was made on
     error: str | None = None
     issues: list[dict[str, Any]] = field(default_factory=list)
 
@@ -49,6 +53,7 @@ class LessonEntry:
             "summary": self.lesson.summary,
             "paper": self.lesson.paper,
             "broken": False,
+            "tasks": len(lesson_tasks(self.lesson)),
         }
 
 
@@ -69,6 +74,7 @@ class LessonCatalog:
 
         entry = LessonEntry(lesson_id, path, mtime_ns)
         try:
+            entry.sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
             entry.lesson = load_lesson(path)
         except LessonError as exc:
             entry.error = str(exc)

@@ -4,7 +4,10 @@ adaptlab serve [--host H] [--port P] [--lessons DIR]   the lab on http://127.0.0
 adaptlab run LESSON.yaml [--controller NAME ...] [--set key.path=value ...]
              [--duration S] [--out FILE.csv|FILE.json]   headless, JSON summary per run
                                                         (CSV layout: server/headless.py)
-adaptlab check [PATH ...]                               validate lessons (exit 1 on error)
+adaptlab check [PATH ...] [--no-self-test]              validate lessons and self-test their
+                                                        tasks (exit 1 on error)
+adaptlab class add CODE [--name N] | class list        the classes students join
+adaptlab grades [--class CODE] [--out FILE.csv]         the gradebook (Canvas/Moodle CSV)
 adaptlab approx                                         paper 000 Sec. 5.3 as JSON
 adaptlab schema                                         regenerate lessons/lesson.schema.json
 adaptlab studio LESSON.yaml [--port 8080]               instructor's studio (viser)
@@ -51,7 +54,16 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("check", help="validate lesson files")
     p.add_argument("paths", nargs="*", type=Path, help="files or directories (default lessons/)")
+    p.add_argument(
+        "--no-self-test",
+        action="store_true",
+        help="skip running every task's solution headless (the schema is still checked)",
+    )
     p.set_defaults(func=_check)
+
+    from server.gradebook import add_classroom_commands
+
+    add_classroom_commands(sub)
 
     p = sub.add_parser("approx", help="paper 000 Sec. 5.3: approximating jump functions")
     p.add_argument("--iterations", type=int, default=None)
@@ -110,6 +122,7 @@ def _run(args) -> int:
 
 
 def _check(args) -> int:
+    from server.grading import check_tasks
     from server.lesson import LessonError, load_lesson
     from server.simulations import check_against_simulations
 
@@ -122,6 +135,8 @@ def _check(args) -> int:
         try:
             lesson = load_lesson(f)
             issues = check_against_simulations(lesson, str(f))
+            if not issues:
+                issues = check_tasks(lesson, str(f), self_test=not args.no_self_test)
         except LessonError as exc:
             issues = exc.issues
         for issue in issues:

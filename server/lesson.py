@@ -32,6 +32,7 @@ from server.lesson_file import (
     shorten,
 )
 from server.schema_types import Finite, Name, Strict
+from server.tasks import Task, Variant, check_task_references
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "lessons" / "lesson.schema.json"
 
@@ -106,6 +107,9 @@ class Plot(Strict):
 class NarrativeStep(Strict):
     title: str
     text: str = Field(description="Markdown; $...$ and $$...$$ for math")
+    tasks: list[Task] = Field(
+        default_factory=list, max_length=20, description="exercises (server/tasks.py)"
+    )
 
 
 class Lesson(Strict):
@@ -119,6 +123,11 @@ class Lesson(Strict):
     compare: list[Name] | None = Field(None, description="controllers run side by side")
     controls: list[Control] = []
     plots: list[Plot] = []
+    variants: list[Variant] = Field(
+        default_factory=list,
+        max_length=20,
+        description="parameters drawn per student from their own seed (server/tasks.py)",
+    )
 
     @model_validator(mode="after")
     def _references(self):
@@ -135,6 +144,7 @@ class Lesson(Strict):
         for c in self.controls:
             if c.target is not None and c.target not in names:
                 raise ValueError(f"controls: {c.id}: target {c.target!r} is not a controller")
+        check_task_references(self)
         return self
 
     @field_validator("compare")

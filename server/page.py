@@ -31,6 +31,7 @@ from server.protocol import (
     SignalDescription,
     to_jsonable,
 )
+from server.tasks import public_task
 
 if TYPE_CHECKING:
     from server.lesson import Control, Lesson
@@ -215,7 +216,10 @@ class Page:
                 "id": self.lesson_id,
                 "title": lesson.title,
                 "summary": lesson.summary,
-                "steps": [_dump(step) for step in lesson.steps],
+                "steps": [
+                    {**_dump(step), "tasks": [public_task(task) for task in step.tasks]}
+                    for step in lesson.steps
+                ],
                 "controls": controls,
                 "plots": [_dump(plot) for plot in lesson.plots],
             },

@@ -20,7 +20,7 @@ import time
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Final, Literal, TypedDict
+from typing import Any, Final, Literal, NotRequired, TypedDict
 
 import numpy as np
 import orjson
@@ -42,6 +42,8 @@ ErrorCode = Literal[
     "broken_lesson",  # the lesson file does not load
     "server_full",  # Settings.max_sessions reached
     "internal",  # the server failed while stepping the session (a bug); it is paused
+    "unknown_task",  # check/hint/answer names a task the lesson does not have
+    "task_refused",  # not now: a hint still locked, no answers left, the wrong kind of task
 ]
 
 ORJSON_OPTIONS: Final = orjson.OPT_SERIALIZE_NUMPY
@@ -101,6 +103,7 @@ class HelloMessage(TypedDict):
     plot_hz: float
     state: PlaybackState
     speed: float
+    exercise: NotRequired[dict[str, Any]]  # the student and their tasks (server/exercise.py)
 
 
 class SceneMessage(TypedDict):
@@ -157,8 +160,43 @@ class DivergedMessage(TypedDict):
     advice: str
 
 
+class ResultMessage(TypedDict):
+    """The server's grade of a task attempt (the page never grades): passed or not, the
+    measured value against the goal in words, the points and what is left."""
+
+    type: Literal["result"]
+    task: str
+    kind: str
+    passed: bool
+    text: str
+    points: float
+    auto: bool  # checked by the server on its own when the task's time came
+    best: bool  # the task is passed (now or before)
+    answers_left: NotRequired[int]  # predict/choice: answers still allowed
+    hints_available: int  # hints that may be opened now
+    saved: bool  # stored in the student's progress (False: no student name given)
+
+
+class HintMessage(TypedDict):
+    """A hint the student opened (``index`` 0-based) and how many are left."""
+
+    type: Literal["hint"]
+    task: str
+    index: int
+    text: str
+    left: int
+    available: int
+
+
 ServerMessage = (
-    HelloMessage | SceneMessage | FrameMessage | AckMessage | ErrorMessage | DivergedMessage
+    HelloMessage
+    | SceneMessage
+    | FrameMessage
+    | AckMessage
+    | ErrorMessage
+    | DivergedMessage
+    | ResultMessage
+    | HintMessage
 )
 
 
@@ -210,14 +248,37 @@ class SetControl:
     value: bool | int | float | str
 
 
-ClientMessage = Play | Pause | Reset | SetSpeed | SetControl
+@dataclass(frozen=True, slots=True)
+class CheckTask:
+    """Grade the goal task ``task`` on the run so far."""
+
+    task: str
+
+
+@dataclass(frozen=True, slots=True)
+class OpenHint:
+    """Open the next hint of ``task`` (if it is unlocked)."""
+
+    task: str
+
+
+@dataclass(frozen=True, slots=True)
+class Answer:
+    """A predict's number (``value``, in the task's unit) or a choice's option ids."""
+
+    task: str
+    value: float | None = None
+    choice: tuple[str, ...] | None = None
+
+
+ClientMessage = Play | Pause | Reset | SetSpeed | SetControl | CheckTask | OpenHint | Answer
 
 _SIMPLE: Final[dict[str, type[Play] | type[Pause] | type[Reset]]] = {
     "play": Play,
     "pause": Pause,
     "reset": Reset,
 }
-_KNOWN_TYPES: Final = ("play", "pause", "reset", "speed", "set")
+_KNOWN_TYPES: Final = ("play", "pause", "reset", "speed", "set", "check", "hint", "answer")
 
 
 def _contains_non_finite(value: Any) -> bool:
@@ -349,10 +410,36 @@ def parse_client_message(
         raise ProtocolError(
             "bad_value", f"value must be a number, true/false or a string, not {value!r}", "value"
         )
+    if kind in ("check", "hint", "answer"):
+        return _task_message(kind, data)
     known = ", ".join(_KNOWN_TYPES)
     raise ProtocolError(
         "unknown_type", f"unknown message type {kind[:40]!r}; known: {known}", "type"
     )
+
+
+def _task_message(kind: str, data: dict[str, Any]) -> CheckTask | OpenHint | Answer:
+    task = data.get("task")
+    if not isinstance(task, str) or not 0 < len(task) <= 40:
+        raise ProtocolError("bad_value", f"{kind} needs a 'task' id (a short string)", "task")
+    if kind == "check":
+        return CheckTask(task)
+    if kind == "hint":
+        return OpenHint(task)
+    if "choice" in data:
+        choice = data["choice"]
+        if (
+            not isinstance(choice, list)
+            or len(choice) > 10
+            or not all(isinstance(c, str) and 0 < len(c) <= 40 for c in choice)
+        ):
+            raise ProtocolError(
+                "bad_value", "choice must be a list of at most 10 option ids", "choice"
+            )
+        return Answer(task, choice=tuple(choice))
+    if "value" not in data:
+        raise ProtocolError("bad_value", "answer needs a 'value' or a 'choice'", "value")
+    return Answer(task, value=_finite_number(data["value"], "value"))
 
 
 class RateLimiter:

@@ -38,7 +38,10 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
+from server.exercise import Exercise, StudentContext
+from server.grading import TruthCache, apply_variant
 from server.outbox import Outbox
+from server.page import Page
 from server.protocol import ErrorMessage, ServerMessage
 from server.session import Session
 from server.settings import Settings
@@ -99,6 +102,12 @@ class Hub:
         self.recent_scale: deque[float] = deque(maxlen=600)  # share of real time granted
         self.recent_ticks_s: deque[float] = deque(maxlen=600)  # busy ticks only
         self._scale: dict[int, float] = {}  # id(worker) -> share granted in its last tick
+        # Predict truths: headless runs, one at a time, beside the live sessions.
+        self.truths = TruthCache()
+        self.grading_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptlab-grade")
+        self.store: Callable[[Session, list[dict[str, Any]]], None] | None = None
+        """Where the attempts and opened hints of a session go (server/app.py: the
+        database, written off the event loop); None: they are dropped."""
 
     # -- lifecycle --------------------------------------------------------------------------
     def start(self) -> None:
@@ -135,10 +144,14 @@ class Hub:
             self.close(session)
         for worker in self.workers:
             worker.shutdown(wait=False, cancel_futures=True)
+        self.grading_pool.shutdown(wait=False, cancel_futures=True)
 
-    async def open(self, lesson_id: str, lesson: Lesson) -> Session:
-        """Create a session for ``lesson``: builds its runs on a worker, queues hello,
-        scene and a first frame. Raises ServerFullError, or what building the runs raises."""
+    async def open(
+        self, lesson_id: str, lesson: Lesson, student: StudentContext | None = None
+    ) -> Session:
+        """Create a session for ``lesson``: builds its runs on a worker (with the
+        student's variant), queues hello, scene and a first frame. Raises ServerFullError,
+        or what building the runs raises."""
         if len(self.sessions) >= self.settings.max_sessions:
             raise ServerFullError(f"the server has {len(self.sessions)} sessions, its limit")
         if self._loop is None:
@@ -151,6 +164,20 @@ class Hub:
             built = self._build(lesson.experiment, names)
             # Keep the lesson's order: the first run is the solid one.
             sims = {name: built[name] for name in names}
+            context = student if student is not None else StudentContext()
+            apply_variant(lesson, sims, context.variant)
+
+            def exercise(page: Page) -> Exercise:
+                return Exercise(
+                    lesson_id=lesson_id,
+                    lesson=lesson,
+                    sims=sims,
+                    page=page,
+                    context=context,
+                    truths=self.truths,
+                    pool=self.grading_pool,
+                )
+
             session = Session(
                 session_id=session_id,
                 lesson_id=lesson_id,
@@ -158,6 +185,7 @@ class Hub:
                 sims=sims,
                 settings=self.settings,
                 worker=worker,
+                exercise=exercise,
             )
             return session, [session.hello(), session.scene(), session.frame(None, 0)]
 
@@ -189,6 +217,11 @@ class Hub:
 
     def _deliver(self, results: list[tuple[Session, list[ServerMessage]]]) -> None:
         for session, messages in results:
+            exercise = session.exercise
+            if exercise is not None and exercise.records:
+                records, exercise.records = exercise.records, []
+                if self.store is not None:
+                    self.store(session, records)
             if session.closed:
                 continue
             for message in messages:

@@ -25,7 +25,7 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
@@ -37,11 +37,14 @@ from server.outbox import Outbox
 from server.page import ControlValue, Page
 from server.protocol import (
     AckMessage,
+    Answer,
+    CheckTask,
     ClientMessage,
     DivergedMessage,
     ErrorMessage,
     FrameMessage,
     HelloMessage,
+    OpenHint,
     Pause,
     Play,
     PlaybackState,
@@ -58,6 +61,7 @@ from server.protocol import (
 from server.settings import Settings
 
 if TYPE_CHECKING:
+    from server.exercise import Exercise
     from server.lesson import Control, Lesson
     from sim.simulate import Simulation
 
@@ -75,8 +79,8 @@ NON_FINITE_ADVICE = "reset, then lower the gain or learning rate you raised"
 class _Command:
     """A validated client message waiting for the worker."""
 
-    kind: Literal["play", "pause", "reset", "speed", "set"]
-    value: Any = None  # the speed [x real time], or the checked value of a control
+    kind: Literal["play", "pause", "reset", "speed", "set", "check", "hint", "answer"]
+    value: Any = None  # the speed [x real time], the checked value of a control, a task
     control: Control | None = None
 
 
@@ -96,6 +100,7 @@ class Session:
         sims: Mapping[str, Simulation],
         settings: Settings,
         worker: Executor,
+        exercise: Callable[[Page], Exercise] | None = None,
     ) -> None:
         if not sims:
             raise ValueError(f"lesson {lesson_id!r} has no run to simulate")
@@ -134,11 +139,15 @@ class Session:
         self._sent_poses: dict[str, np.ndarray] = {}
         self._sent_visible: dict[str, np.ndarray] = {}
         self.max_rows = max(1, int(settings.max_pending_samples_s * settings.plot_hz))
+        # The lesson's tasks (server/exercise.py): built on the page, graded here.
+        self.exercise = exercise(self.page) if exercise is not None else None
+        self.deferred: list[_Command] = []  # answers waiting for a predict's truth
 
     # -- description -------------------------------------------------------------------
     def hello(self) -> HelloMessage:
-        """*worker* The first message: the lesson, runs, signal layout, rates, state."""
-        return self.page.hello(
+        """*worker* The first message: the lesson, runs, signal layout, rates, state, and
+        the student's standing in the lesson's tasks."""
+        hello = self.page.hello(
             session=self.id,
             dt=self.dt,
             frame_hz=self.settings.frame_hz,
@@ -146,6 +155,9 @@ class Session:
             state=self.state,
             speed=self.speed,
         )
+        if self.exercise is not None:
+            hello["exercise"] = self.exercise.describe(time.monotonic())
+        return hello
 
     def scene(self) -> SceneMessage:
         """*worker* The viewer commands that build this session's 3D scene."""
@@ -191,6 +203,12 @@ class Session:
             return _Command("reset")
         if isinstance(message, SetSpeed):
             return _Command("speed", message.value)
+        if isinstance(message, CheckTask):
+            return _Command("check", message)
+        if isinstance(message, OpenHint):
+            return _Command("hint", message)
+        if isinstance(message, Answer):
+            return _Command("answer", message)
         assert isinstance(message, SetControl)
         control, value = self.page.control(message.id, message.value)
         return _Command("set", value, control)
@@ -204,6 +222,9 @@ class Session:
         """
         out: list[ServerMessage] = []
         changed = False
+        if self.deferred:  # answers whose truth was being computed: try again
+            self.pending.extendleft(reversed(self.deferred))
+            self.deferred = []
         while self.pending:
             changed = True
             self._apply(self.pending.popleft(), now, out)
@@ -232,10 +253,36 @@ class Session:
             self.carry = 0.0
             self.last_wall = now
             self.divergence = None
+            if self.exercise is not None:
+                self.exercise.reset()
             out.append(self.scene())
         elif command.kind == "set":
             assert command.control is not None
-            out.append(self._set(command.control, command.value))
+            reply = self._set(command.control, command.value)
+            if reply["type"] == "ack" and self.exercise is not None:
+                self.exercise.control_changed(command.control.id, command.value, self.rows_done)
+            out.append(reply)
+        else:
+            self._task_command(command, now, out)
+
+    def _task_command(self, command: _Command, now: float, out: list[ServerMessage]) -> None:
+        """*worker* check / hint / answer: graded by the exercise, never by the page."""
+        message = command.value
+        try:
+            if self.exercise is None:
+                raise ProtocolError("unknown_task", "this lesson has no tasks", "task")
+            if command.kind == "check":
+                out.append(self.exercise.check(message.task, self.rows_done, now))
+            elif command.kind == "hint":
+                out.append(self.exercise.hint(message.task, now))
+            else:
+                result = self.exercise.answer(message.task, message.value, message.choice, now)
+                if result is None:
+                    self.deferred.append(command)
+                else:
+                    out.append(result)
+        except ProtocolError as exc:
+            out.append(exc.to_message())
 
     def _set(self, control: Control, value: ControlValue) -> AckMessage | ErrorMessage:
         runs = self.page.control_runs(control)
@@ -290,13 +337,17 @@ class Session:
             if diverged_run is None and (self.sims[run].diverged is not None or finite_rows < n):
                 diverged_run = run
         frame = self.frame(blocks, k)
+        results: list[ServerMessage] = []
+        if self.exercise is not None:
+            self.exercise.record(blocks, self.rows_done, k)
+            results.extend(self.exercise.due(self.rows_done + k, now))
         self.rows_done += k
         if diverged_run is None:
-            return [frame]
+            return [frame, *results]
         self.state = "paused"
         self.divergence = self._divergence(diverged_run)
         frame["state"] = "paused"
-        return [frame, self.divergence.copy()]
+        return [frame, self.divergence.copy(), *results]
 
     def _divergence(self, run: str) -> DivergedMessage:
         """The ``diverged`` report of ``run``: the simulation's own, or a generic one for a

@@ -129,6 +129,24 @@ class Settings(BaseSettings):
         "reverse proxy that rewrites Host. Compared without the scheme.",
     )
 
+    data_dir: Path = Field(
+        Path("~/.local/share/adaptlab"),
+        description="Where the lab keeps what it must not lose: the SQLite database of "
+        "students and attempts, and the key that signs their cookies (created on first "
+        "start; the Docker image keeps it on a volume).",
+    )
+    database_url: str | None = Field(
+        None,
+        description="SQLAlchemy URL of the classroom database, e.g. "
+        "postgresql+psycopg://lab@db/lab; default: sqlite:///<data_dir>/adaptlab.sqlite3.",
+    )
+    instructor_token: str | None = Field(
+        None,
+        min_length=16,
+        description="Token of the instructor's endpoints (the gradebook); default: a new "
+        "random one at every start, printed with the instructor's URL.",
+    )
+
     @field_validator("host")
     @classmethod
     def _host_is_an_address(cls, value: str) -> str:
@@ -233,6 +251,14 @@ class Settings(BaseSettings):
         value = value.expanduser().resolve()
         if not value.is_dir():
             raise ValueError(f"{value} is not a directory")
+        return value
+
+    @field_validator("data_dir")
+    @classmethod
+    def _data_dir(cls, value: Path) -> Path:
+        value = value.expanduser().resolve()
+        if value.exists() and not value.is_dir():
+            raise ValueError(f"data_dir {value} exists and is not a directory")
         return value
 
     @field_validator("node_modules_dir", "meshcat_dist_dir")

@@ -250,7 +250,9 @@ def data_mutant(draw) -> str:
             else:
                 parent.insert(0, copy.deepcopy(parent[key]))
         elif op == 2:  # swap the value's type or replace it by an odd one
-            parent[key] = draw(WEIRD)
+            # A copy: WEIRD's lists and dicts are shared objects, and a later mutation
+            # must not change them for the next example (hypothesis calls that flaky).
+            parent[key] = copy.deepcopy(draw(WEIRD))
         elif op == 3:  # deep structure
             parent[key] = _nest(draw(st.sampled_from([5, MAX_DEPTH, MAX_DEPTH + 2, 100])))
         elif op == 4:  # shared values: the dumper writes anchors and aliases

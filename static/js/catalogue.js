@@ -4,7 +4,7 @@
 const status = document.querySelector("[data-testid=status]");
 const root = document.querySelector("[data-testid=catalogue]");
 
-function lessonCard(lesson) {
+function lessonCard(lesson, progress) {
   const li = document.createElement("li");
   li.className = "lesson-card";
   li.dataset.lesson = lesson.id;
@@ -16,6 +16,14 @@ function lessonCard(lesson) {
   const p = document.createElement("p");
   p.textContent = lesson.summary ?? "";
   li.append(h, p);
+  const mine = progress?.[lesson.id];
+  if (mine && mine.total > 0) {
+    const done = document.createElement("p");
+    done.className = "lesson-progress";
+    done.dataset.testid = "progress";
+    done.textContent = `${mine.passed} of ${mine.total} tasks passed`;
+    li.append(done);
+  }
   // A lesson file with errors is still listed, so the instructor sees it; its
   // page explains what is wrong.
   if (lesson.broken) {
@@ -51,6 +59,20 @@ async function main() {
     status.textContent = "No lessons are installed on this server.";
     return;
   }
+  // The student's own progress (none before they give their name).
+  let me = { student: null, progress: {} };
+  try {
+    const res = await fetch("/api/me", { headers: { Accept: "application/json" } });
+    if (res.ok) me = await res.json();
+  } catch {
+    // progress is a courtesy: the lessons are still listed
+  }
+  if (me.student) {
+    const who = document.createElement("p");
+    who.dataset.testid = "student-name";
+    who.textContent = `Working as ${me.student.name}${me.student.class_code ? ` (class ${me.student.class_code})` : ""}.`;
+    root.before(who);
+  }
   // Group by paper, keeping the server's order inside each group.
   const groups = new Map();
   for (const lesson of lessons) {
@@ -64,7 +86,7 @@ async function main() {
     h.textContent = paper;
     const ul = document.createElement("ul");
     ul.className = "lesson-list";
-    ul.append(...items.map(lessonCard));
+    ul.append(...items.map((lesson) => lessonCard(lesson, me.student ? me.progress : null)));
     section.append(h, ul);
     root.append(section);
   }

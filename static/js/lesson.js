@@ -7,6 +7,7 @@ import { RobotViewer } from "./viewer.js";
 import { PlotPanel } from "./plots.js";
 import { ControlPanel, Transport } from "./controls.js";
 import { Narrative } from "./narrative.js";
+import { TaskPanel } from "./tasks.js";
 
 // Counters a browser test (or a curious student in the console) can read.
 const stats = (window.adaptlab = {
@@ -18,6 +19,8 @@ const stats = (window.adaptlab = {
   lastFrame: null,
   acks: [],
   errors: [],
+  results: [],
+  hints: [],
   diverged: null,
   // points recorded per trail, {"/adaptlab/run/body": n}
   trailPoints: () => Object.fromEntries(viewer.trails.map((t) => [t.body, t.points.length])),
@@ -73,6 +76,8 @@ const transport = new Transport($("[data-role=transport]"), send, () => {
   hideDiverged();
 });
 const narrative = new Narrative($("[data-role=narrative]"));
+const tasks = new TaskPanel($("[data-role=tasks]"), $("[data-role=student]"), send);
+narrative.onShow = (index) => tasks.show(index);
 
 function onHello(msg) {
   stats.hellos += 1;
@@ -82,6 +87,7 @@ function onHello(msg) {
   $("[data-role=title]").textContent = lesson.title ?? lessonId;
   $("[data-role=summary]").textContent = lesson.summary ?? "";
   runLabels = Object.fromEntries((msg.runs ?? []).map((r) => [r.name, r.label ?? r.name]));
+  tasks.build(msg);
   narrative.setSteps(lesson.steps ?? []);
   controls.build(msg);
   plots.build(msg);
@@ -125,9 +131,17 @@ function onMessage(msg) {
       remember(stats.acks, msg);
       controls.onAck(msg);
       break;
+    case "result":
+      remember(stats.results, msg);
+      tasks.onResult(msg);
+      break;
+    case "hint":
+      remember(stats.hints, msg);
+      tasks.onHint(msg);
+      break;
     case "error":
       remember(stats.errors, msg);
-      if (!controls.onError(msg)) showStatus(`The server refused a request: ${msg.message ?? msg.code}`, "error");
+      if (!tasks.onError(msg) && !controls.onError(msg)) showStatus(`The server refused a request: ${msg.message ?? msg.code}`, "error");
       break;
     case "diverged":
       showDiverged(msg, runLabels[msg.run] ?? msg.run);

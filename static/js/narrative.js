@@ -51,6 +51,7 @@ export class Narrative {
     this.next = root.querySelector("[data-role=step-next]");
     this.steps = [];
     this.index = 0;
+    this.onShow = () => {}; // told the index of the step on screen (the tasks follow it)
     this.prev.addEventListener("click", () => this.show(this.index - 1));
     this.next.addEventListener("click", () => this.show(this.index + 1));
   }
@@ -76,7 +77,7 @@ export class Narrative {
     if (hadFocus === this.prev && this.prev.disabled && !this.next.disabled) this.next.focus();
     this.counter.textContent = n ? `Step ${this.index + 1} of ${n}` : "";
     this.body.replaceChildren();
-    if (!n) return;
+    if (!n) return this.onShow(0);
     const step = this.steps[this.index];
     if (step.title) {
       const h = document.createElement("h2");
@@ -87,5 +88,6 @@ export class Narrative {
     content.innerHTML = step.html; // lesson text is written by the instructor
     this.body.append(content);
     this.body.dataset.step = String(this.index);
+    this.onShow(this.index);
   }
 }
