@@ -10,6 +10,18 @@ steps:
       The solid arm runs the **augmented NN** (10 sigmoids plus jump nodes), the ghost the
       **standard NN** (10 sigmoids only). Both learn online from zero output weights,
       with $\dot{\hat W}_1 = S\hat\sigma r^T - S\hat\sigma'\hat V_1^T x r^T - kS\|r\|\hat W_1$.
+    tasks:
+      - id: ghost_error
+        kind: predict
+        prompt: |
+          Before you watch the whole step: what RMS error will the **standard NN** (the
+          ghost) leave on **joint 2** over the last two seconds, 8-10 s?
+        answer: "rms(run.standard_nn.e[1], start=8 s, end=10 s)"
+        unit: mrad
+        tolerance: {relative: 0.5}
+        hints:
+          - "The augmented net ends within a few mrad; the standard NN has no fast layer at all."
+        unlock: {seconds: 60}
   - title: "2. The jump basis"
     text: |
       A jump node of joint $j$ computes $\varphi_k(\dot q_j) = (1 - e^{-\dot q_j})^k$ for
@@ -28,6 +40,36 @@ steps:
       moves exactly like the ghost. Jump nodes without the bias row leave 6-13 mrad. On
       this step it is the fast-learning bias, more than the jump, that does the work;
       the paper does not separate the two.
+    tasks:
+      - id: become_standard
+        kind: goal
+        prompt: |
+          Turn the solid arm's augmented NN into the standard NN, from a reset: over
+          0-5 s its RMS error on joint 1 must equal the ghost's to within 1 µrad.
+        check: >
+          abs(rms(run.augmented_nn.e[0], end=5 s) - rms(run.standard_nn.e[0], end=5 s)) < 1 urad
+          and control.jump_nodes == 0 and control.fast_bias == false
+        at: 5
+        solution: {jump_nodes: 0, fast_bias: false}
+        hints:
+          - "Two controls make the difference between the two networks."
+          - "Jump nodes to 0 **and** the fast bias row off, then press reset and let it run to 5 s."
+      - id: late_switch
+        kind: choice
+        prompt: |
+          Switched off at t = 8 s, the jump nodes and the bias row change the error by
+          less than a mrad. Why?
+        options:
+          - id: learnt
+            text: "By then the sigmoid layer $W_1$ has learnt the holding torque as well."
+          - id: unused
+            text: "The jump nodes were never used: their output weights stay zero."
+          - id: no_friction
+            text: "Friction vanishes once the arm has stopped."
+        correct: [learnt]
+        hints:
+          - "Watch **weight norms**: what did $\\|W_1\\|$ do during the step?"
+        unlock: {seconds: 45}
   - title: "4. Learning rate of the jump layer"
     text: |
       Change **E**, the learning rate of $W_2$ in (6.29). Too small and the jump is learnt

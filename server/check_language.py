@@ -858,6 +858,12 @@ def _reduction(
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise _UnmeasurableError(f"the window {lo}–{hi} s of {series.text} is not finite")
         context.window_start = min(context.window_start, lo)
+        if hi > now + _TIME_TOLERANCE and lo <= hi:
+            # Half a window is not the window: 8-9 s must not pass a goal over 8-10 s.
+            raise _UnmeasurableError(
+                f"the window of {series.text} ends at {hi:.2f} s and the run is at "
+                f"{now:.2f} s: check again once it has passed"
+            )
         i0 = int(np.searchsorted(series.t, lo - _TIME_TOLERANCE, side="left"))
         i1 = int(np.searchsorted(series.t, hi + _TIME_TOLERANCE, side="right"))
         if i1 <= i0:

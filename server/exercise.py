@@ -40,7 +40,16 @@ from server.grading import (
     new_history,
 )
 from server.protocol import HintMessage, ProtocolError, ResultMessage
-from server.tasks import ChoiceTask, GoalTask, PredictTask, Task, lesson_tasks, public_task
+from server.tasks import (
+    ChoiceTask,
+    GoalTask,
+    PredictTask,
+    Task,
+    lesson_tasks,
+    public_task,
+    solution_of,
+    task_reference_problems,
+)
 
 if TYPE_CHECKING:
     from server.lesson import Lesson
@@ -98,7 +107,20 @@ class Exercise:
         self.tasks: dict[str, Task] = {t.id: t for t in lesson_tasks(lesson)}
         self.checks: dict[str, Check] = {}
         self.broken: dict[str, str] = {}
+        listed = lesson_tasks(lesson)
+        for index, key, message in task_reference_problems(lesson):
+            self.broken[listed[index].id] = f"{key}: {message}"
+        for task in listed:  # a predict's headless run takes its settings as the page would
+            for control_id, value in (
+                solution_of(task).items() if isinstance(task, PredictTask) else ()
+            ):
+                try:
+                    page.control(control_id, value)
+                except ProtocolError as exc:
+                    self.broken.setdefault(task.id, f"settings: {exc.message}")
         for task in self.tasks.values():
+            if task.id in self.broken:
+                continue
             try:
                 check = compile_task(task, lesson, sims)
             except CheckError as exc:  # `adaptlab check` reports it; the page says so
@@ -324,9 +346,9 @@ class Exercise:
         points = float(task.points) if grade.passed else 0.0
         if grade.passed:
             self.context.best[task.id] = max(points, self.context.best.get(task.id, 0.0))
-        else:
+        elif grade.measurable:  # "not there yet" is no attempt: it unlocks no hint either
             self.state[task.id].failed_since_hint += 1
-        if self.context.student_id is not None:
+        if self.context.student_id is not None and grade.measurable:
             measured = grade.measured()
             if measured["value"] is not None and not math.isfinite(measured["value"]):
                 measured["value"] = None  # JSON has no infinity (a never-settling run)
@@ -352,6 +374,7 @@ class Exercise:
             task=task.id,
             kind=task.kind,
             passed=grade.passed,
+            measured=grade.measurable,
             text=grade.text,
             points=points,
             auto=auto,

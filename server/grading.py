@@ -49,6 +49,7 @@ from server.tasks import (
     lesson_tasks,
     solution_of,
     task_locations,
+    task_reference_problems,
 )
 
 if TYPE_CHECKING:
@@ -260,6 +261,7 @@ class Grade:
     text: str
     value: float | None = None
     unit: str = ""
+    measurable: bool = True  # False: the run has not reached the check's window yet
 
     def measured(self) -> dict[str, Any]:
         return {"value": self.value, "unit": self.unit, "text": self.text}
@@ -269,6 +271,8 @@ def grade_goal(check: Check, data: RunData, changed_since_reset: Mapping[str, fl
     """The goal's check on ``data``; a control it names must not have changed since the
     reset (``changed_since_reset``: control id -> time of its last change [s])."""
     outcome = check.evaluate(data)
+    if outcome.message and not outcome.clauses:  # e.g. no samples in the window yet
+        return Grade(False, outcome.message, measurable=False)
     moved = sorted(c for c in check.controls if c in changed_since_reset)
     if moved:
         which = ", ".join(f"{c} at t = {changed_since_reset[c]:.2f} s" for c in moved)
@@ -390,30 +394,24 @@ def check_tasks(lesson: Lesson, file: str, self_test: bool = True) -> list[Lesso
     issues: list[LessonIssue] = []
     lines = line_finder(file)
     where = task_locations(lesson)
+    tasks = lesson_tasks(lesson)
     sims = build_simulations(lesson.experiment, lesson.runs)
     sims = {name: sims[name] for name in lesson.runs}
     page = Page("", lesson, sims)
 
-    def issue(task_id: str, key: str, message: str) -> None:
-        step, k = where[task_id]
-        issues.append(
-            LessonIssue(file, lines(("steps", step, "tasks", k, key)),
-                        f"steps.{step}.tasks.{task_id}.{key}", message)
-        )  # fmt: skip
+    def issue(index: int, key: str | None, message: str) -> None:
+        step, k = where[index]
+        loc: tuple = ("steps", step, "tasks", k) + ((key,) if key else ())
+        shown = f"steps.{step}.tasks.{tasks[index].id}" + (f".{key}" if key else "")
+        issues.append(LessonIssue(file, lines(loc), shown, message))
 
     for i, v in enumerate(lesson.variants):
         runs = [v.target] if v.target else list(sims)
         having = [sims[r] for r in runs if r in sims and v.path in sims[r].parameters()]
         if not having:
-            issues.append(
-                LessonIssue(
-                    file,
-                    lines(("variants", i, "path")),
-                    f"variants.{i}.path",
-                    f"no run of this lesson has a live parameter {v.path!r}",
-                )
-            )
-            continue  # fmt: skip
+            issues.append(LessonIssue(file, lines(("variants", i, "path")), f"variants.{i}.path",
+                                      f"no run of this lesson has a live parameter {v.path!r}"))
+            continue
         p = having[0].parameters()[v.path]
         lo = v.min if v.values is None else min(v.values)
         hi = v.max if v.values is None else max(v.values)
@@ -421,13 +419,17 @@ def check_tasks(lesson: Lesson, file: str, self_test: bool = True) -> list[Lesso
             issues.append(LessonIssue(file, lines(("variants", i)), f"variants.{i}",
                                       f"[{lo:g}, {hi:g}] exceeds what {v.path} accepts "
                                       f"[{p.lo:g}, {p.hi:g}]"))  # fmt: skip
+    for index, key, message in task_reference_problems(lesson):
+        issue(index, key, message)
+    if issues:
+        return issues
     checks: dict[str, Check] = {}
-    for task in lesson_tasks(lesson):
+    for index, task in enumerate(tasks):
         key = "check" if isinstance(task, GoalTask) else "answer"
         try:
             check = compile_task(task, lesson, sims)
         except CheckError as exc:
-            issue(task.id, key, f"column {exc.column}: {exc.message}")
+            issue(index, key, f"column {exc.column}: {exc.message}")
             continue
         if check is not None:
             checks[task.id] = check
@@ -435,22 +437,22 @@ def check_tasks(lesson: Lesson, file: str, self_test: bool = True) -> list[Lesso
             try:
                 page.control(control_id, value)
             except ProtocolError as exc:
-                issue(task.id, "solution" if isinstance(task, GoalTask) else "settings",
+                issue(index, "solution" if isinstance(task, GoalTask) else "settings",
                       exc.message)  # fmt: skip
         if isinstance(task, GoalTask) and goal_time(task, lesson) > HISTORY_S:
-            issue(task.id, "at", f"checks after {HISTORY_S:g} s cannot be kept")
+            issue(index, "at", f"checks after {HISTORY_S:g} s cannot be kept")
         if isinstance(task, PredictTask):
             try:
                 unit_factor(task.unit)
             except CheckError as exc:
-                issue(task.id, "unit", exc.message)
+                issue(index, "unit", exc.message)
     if issues or not self_test:
         return issues
     seeds = SELF_TEST_VARIANTS if lesson.variants else (None,)
     for seed in seeds:
         variant = draw_variant(lesson.variants, seed)
         named = f"variant {seed}" if seed is not None else "the lesson's values"
-        for task in lesson_tasks(lesson):
+        for index, task in enumerate(tasks):
             problems: list[str] = []
             if isinstance(task, GoalTask):
                 problems = _self_test_goal(lesson, task, checks[task.id], variant)
@@ -458,12 +460,8 @@ def check_tasks(lesson: Lesson, file: str, self_test: bool = True) -> list[Lesso
                 value, _ = predict_truth(lesson, task, variant)
                 if not math.isfinite(value):
                     problems = ["the answer is not a finite number on the headless run"]
-            step, k = where[task.id]
-            issues.extend(
-                LessonIssue(file, lines(("steps", step, "tasks", k)),
-                            f"steps.{step}.tasks.{task.id}", f"{named}: {problem}")
-                for problem in problems
-            )  # fmt: skip
+            for problem in problems:
+                issue(index, None, f"{named}: {problem}")
     return issues
 
 

@@ -32,7 +32,7 @@ from server.lesson_file import (
     shorten,
 )
 from server.schema_types import Finite, Name, Strict
-from server.tasks import Task, Variant, check_task_references
+from server.tasks import Task, Variant
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "lessons" / "lesson.schema.json"
 
@@ -144,7 +144,9 @@ class Lesson(Strict):
         for c in self.controls:
             if c.target is not None and c.target not in names:
                 raise ValueError(f"controls: {c.id}: target {c.target!r} is not a controller")
-        check_task_references(self)
+        for v in self.variants:
+            if v.target is not None and v.target not in names:
+                raise ValueError(f"variants: {v.path}: target {v.target!r} is not a controller")
         return self
 
     @field_validator("compare")

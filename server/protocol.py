@@ -168,6 +168,7 @@ class ResultMessage(TypedDict):
     task: str
     kind: str
     passed: bool
+    measured: bool  # False: nothing to grade yet (the run has not reached the window)
     text: str
     points: float
     auto: bool  # checked by the server on its own when the task's time came

@@ -203,43 +203,35 @@ def lesson_tasks(lesson: Lesson) -> list[Task]:
     return [task for step in lesson.steps for task in step.tasks]
 
 
-def task_locations(lesson: Lesson) -> dict[str, tuple[int, int]]:
-    """task id -> (step index, task index) for locating errors in the file."""
-    return {
-        task.id: (i, k) for i, step in enumerate(lesson.steps) for k, task in enumerate(step.tasks)
-    }
+def task_locations(lesson: Lesson) -> list[tuple[int, int]]:
+    """(step index, index in the step) of each task of :func:`lesson_tasks`, for locating
+    errors in the file."""
+    return [(i, k) for i, step in enumerate(lesson.steps) for k in range(len(step.tasks))]
 
 
-def check_task_references(lesson: Lesson) -> None:
-    """Cross-references a task may break, raised as ValueError (the lesson's own
-    validator turns them into located errors): unique ids, known controls and runs."""
-    tasks = lesson_tasks(lesson)
-    ids = [t.id for t in tasks]
-    duplicates = sorted({i for i in ids if ids.count(i) > 1})
-    if duplicates:
-        raise ValueError(f"task ids must be unique in the lesson: {', '.join(duplicates)}")
+def task_reference_problems(lesson: Lesson) -> list[tuple[int, str, str]]:
+    """Cross-references a task may break: (index in :func:`lesson_tasks`, key, message)
+    for a duplicate id, a control or run that the lesson does not have. ``adaptlab
+    check`` reports them at their line; a live session treats such a task as broken."""
+    problems: list[tuple[int, str, str]] = []
     controls = {c.id for c in lesson.controls}
     runs = set(lesson.runs)
-    for task in tasks:
-        mentioned: list[str] = []
-        if isinstance(task, GoalTask):
-            mentioned = list(task.solution)
-        elif isinstance(task, PredictTask):
-            mentioned = list(task.settings)
-        if task.unlock.moved is not None:
-            mentioned.append(task.unlock.moved)
-        unknown = [m for m in mentioned if m not in controls]
-        if unknown:
-            raise ValueError(
-                f"task {task.id}: {', '.join(unknown)} is not a control of this lesson "
-                f"(controls: {', '.join(sorted(controls)) or 'none'})"
-            )
+    seen: set[str] = set()
+    for index, task in enumerate(lesson_tasks(lesson)):
+        if task.id in seen:
+            problems.append((index, "id", f"task id {task.id!r} is used twice in the lesson"))
+        seen.add(task.id)
+        key = "solution" if isinstance(task, GoalTask) else "settings"
+        for control_id in solution_of(task):
+            if control_id not in controls:
+                problems.append((index, key, f"{control_id} is not a control of this lesson "
+                                 f"(controls: {', '.join(sorted(controls)) or 'none'})"))
+        if task.unlock.moved is not None and task.unlock.moved not in controls:
+            problems.append((index, "unlock", f"{task.unlock.moved} is not a control"))
         run = getattr(task, "run", None)
         if run is not None and run not in runs:
-            raise ValueError(f"task {task.id}: run {run!r} is not a run ({', '.join(runs)})")
-    for v in lesson.variants:
-        if v.target is not None and v.target not in set(lesson.experiment.controllers):
-            raise ValueError(f"variants: {v.path}: target {v.target!r} is not a controller")
+            problems.append((index, "run", f"{run!r} is not a run ({', '.join(lesson.runs)})"))
+    return problems  # fmt: skip
 
 
 def public_task(task: Task, hints_open: int = 0) -> dict[str, Any]:

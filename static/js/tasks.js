@@ -76,6 +76,7 @@ export class TaskPanel {
         message.textContent = body.detail ?? `the server answered ${res.status}`;
         return;
       }
+      await res.json(); // read it all: a reload mid-body would abort the request
       // The next session is the student's: reload to get their variant and progress.
       location.reload();
     });
@@ -185,7 +186,7 @@ export class TaskPanel {
     task.hints_available = msg.hints_available;
     if (msg.answers_left !== undefined) task.answers_left = msg.answers_left;
     const who = msg.auto ? "Checked by the server at the end of the window: " : "";
-    const mark = msg.passed ? "Passed. " : "Not yet. ";
+    const mark = msg.passed ? "Passed. " : msg.measured === false ? "" : "Not yet. ";
     const saved = msg.saved ? "" : " (not saved: enter your name above)";
     this.lastText[msg.task] = `${who}${mark}${msg.text}${saved}`;
     const card = this.cardOf(msg.task);

@@ -220,15 +220,19 @@ def test_window_values_may_use_parameters_and_now() -> None:
     assert check.params == {"plant.t_load"}
 
 
-def test_an_empty_window_fails_with_a_message() -> None:
+def test_a_window_the_run_has_not_finished_fails_with_a_message() -> None:
     data = Data(3.2, signals={("augmented_nn", "e", 1): np.zeros(321)})
     check = compile_check("rms(run.augmented_nn.e[1], start=8, end=10) < 1 mrad", NAMESPACE)
     outcome = check.evaluate(data)
     assert outcome.passed is False
     assert outcome.clauses == []
     assert outcome.describe() == (
-        "no samples of augmented_nn e[1] in 8.00–10.00 s yet (the run is at 3.20 s)"
+        "the window of augmented_nn e[1] ends at 10.00 s and the run is at 3.20 s: "
+        "check again once it has passed"
     )
+    # Half a window is not the window: at 9 s, 8-9 s of zeros must not pass.
+    data = Data(9.0, signals={("augmented_nn", "e", 1): np.zeros(901)})
+    assert check.evaluate(data).passed is False
 
 
 def test_a_window_starting_in_the_future_fails_with_a_message() -> None:

@@ -133,14 +133,20 @@ def test_the_page_cannot_declare_a_pass(client, connect, tmp_path):
     socket.recv_until("hello")
     socket.send({"type": "result", "task": "slow_transient", "passed": True})
     assert socket.recv_until("error")["code"] == "unknown_type"
+    # Before its window has passed a goal is not graded at all (and costs no attempt).
+    socket.send({"type": "check", "task": "slow_transient"})
+    early = socket.recv_until("result")
+    assert early["measured"] is False and early["passed"] is False
+    assert "the run is at 0.00 s" in early["text"]
+    assert run_to_auto_check(socket, "slow_transient")["passed"] is False
     # Extra keys on a real request change nothing: the server measures the run.
     socket.send({"type": "check", "task": "slow_transient", "passed": True, "points": 99})
     result = socket.recv_until("result")
-    assert result["passed"] is False
+    assert result["passed"] is False and result["measured"] is True
     socket.send({"type": "check", "task": "no_such_task"})
     assert socket.recv_until("error")["code"] == "unknown_task"
-    attempts = stored(database(tmp_path), LESSON_ID, count=1)
-    assert attempts and not any(a.passed for a in attempts)
+    attempts = stored(database(tmp_path), LESSON_ID, count=2)
+    assert len(attempts) == 2 and not any(a.passed for a in attempts)
 
 
 def test_a_control_the_goal_names_must_hold_since_the_reset(client, connect):
