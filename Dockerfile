@@ -16,6 +16,7 @@ ENV PYTHONUNBUFFERED=1 \
     ADAPTLAB_LESSONS_DIR=/app/lessons \
     ADAPTLAB_STATIC_DIR=/app/static \
     ADAPTLAB_NODE_MODULES_DIR=/app/node_modules \
+    ADAPTLAB_DATA_DIR=/app/data \
     ADAPTLAB_WORKERS=2
 
 # Node.js and npm only to install the browser libraries (uPlot, KaTeX, marked).
@@ -38,8 +39,14 @@ RUN pip install /app
 # headless, so the first student does not wait for the compiler.
 RUN mkdir -p /app/.numba-cache && for lesson in /app/lessons/*.yaml; do adaptlab run "$lesson" --duration 0.05 > /dev/null || exit 1; done
 
-# Run as an unprivileged user; the compile cache stays readable.
-RUN useradd --create-home --uid 1000 lab && chown -R lab /app/.numba-cache
+# Run as an unprivileged user; the compile cache stays readable, the data writable.
+RUN mkdir -p /app/data
+RUN useradd --create-home --uid 1000 lab && chown -R lab /app/.numba-cache /app/data
+# The classroom's data (students, attempts, the cookie key: docs/exercises.md) lives on a
+# volume, so a new image or container keeps every student's progress (declared after
+# the chown: Docker discards changes made to a volume's directory once it is declared):
+#   docker run -p 8000:8000 -v adaptlab-data:/app/data adaptlab
+VOLUME ["/app/data"]
 USER lab
 
 EXPOSE 8000

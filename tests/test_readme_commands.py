@@ -63,7 +63,8 @@ def _answers_http(cmd: list[str], url: str, timeout: float = 90) -> str:
 def test_readme_lists_these_commands():
     readme = (ROOT / "README.md").read_text()
     for cmd in ("./scripts/start", "./scripts/test", "adaptlab serve", "adaptlab run",
-                "adaptlab check", "adaptlab studio", "adaptlab approx", "adaptlab schema"):
+                "adaptlab check", "adaptlab studio", "adaptlab approx", "adaptlab schema",
+                "adaptlab class add", "adaptlab class list", "adaptlab grades"):
         assert cmd in readme, f"README no longer shows {cmd}; update this test"  # fmt: skip
 
 
@@ -116,3 +117,23 @@ def test_adaptlab_studio_answers_http():
     body = _answers_http(cmd,
                          f"http://127.0.0.1:{port}/")  # fmt: skip
     assert "<html" in body.lower()
+
+
+def test_adaptlab_class_and_grades_on_a_fresh_data_directory(tmp_path):
+    env = {**os.environ, "ADAPTLAB_DATA_DIR": str(tmp_path / "data")}
+    env.pop("ADAPTLAB_DATABASE_URL", None)
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([ADAPTLAB, *args], cwd=ROOT, capture_output=True, text=True,
+                              timeout=120, env=env, check=False)  # fmt: skip
+
+    added = run("class", "add", "CTL-2026", "--name", "Control, spring term")
+    assert added.returncode == 0, added.stdout + added.stderr
+    listed = run("class", "list")
+    assert listed.returncode == 0 and "CTL-2026" in listed.stdout, listed.stdout + listed.stderr
+    out = tmp_path / "grades.csv"
+    graded = run("grades", "--class", "CTL-2026", "--out", str(out))
+    assert graded.returncode == 0, graded.stdout + graded.stderr
+    header = out.read_text().splitlines()[0]
+    assert header.startswith("Student,ID,SIS User ID,SIS Login ID,Section,")
+    assert "p000_jump_or_rate: slow_transient (1 pts)" in header
