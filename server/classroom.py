@@ -27,14 +27,13 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from server import students
 from server.database import AttemptRecord, Database, default_url
-from server.exercise import StudentContext
+from server.exercise import OpenedHint, StudentContext
 from server.gradebook import grades_csv
 from server.tasks import draw_variant, grade_columns, lesson_tasks, variant_seed
 
 if TYPE_CHECKING:
     from server.catalogue import LessonCatalog, LessonEntry
     from server.scheduler import Hub
-    from server.session import Session
     from server.settings import Settings
 
 log = logging.getLogger("adaptlab.classroom")
@@ -96,40 +95,20 @@ class Classroom:
         await asyncio.to_thread(history)
         return context
 
-    def store(self, session: Session, records: list[dict[str, Any]]) -> None:
+    def store(self, records: list[AttemptRecord | OpenedHint]) -> None:
         """Write a session's attempts and opened hints (from the event loop: on a thread)."""
-        exercise = session.exercise
-        if exercise is None or exercise.context.student_id is None:
-            return
-        student_id = exercise.context.student_id
 
         def write() -> None:
-            for r in records:
+            for record in records:
                 try:
-                    if r["kind"] == "hint":
+                    if isinstance(record, OpenedHint):
                         self.database.record_hint(
-                            student_id, r["lesson_id"], r["task_id"], r["index"]
+                            record.student_id, record.lesson_id, record.task_id, record.index
                         )
                     else:
-                        self.database.record_attempt(
-                            AttemptRecord(
-                                student_id=student_id,
-                                lesson_id=r["lesson_id"],
-                                lesson_hash=r["lesson_hash"],
-                                task_id=r["task_id"],
-                                kind=r["task_kind"],
-                                passed=r["passed"],
-                                points=r["points"],
-                                max_points=r["max_points"],
-                                measured=r["measured"],
-                                answer=r["answer"],
-                                hints_used=r["hints_used"],
-                                auto=r["auto"],
-                                evidence=r["evidence"],
-                            )
-                        )
+                        self.database.record_attempt(record)
                 except Exception:  # a lost record must not take the session down
-                    log.exception("could not store a %s of %s", r["kind"], student_id)
+                    log.exception("could not store %s", record)
 
         asyncio.get_running_loop().run_in_executor(None, write)
 

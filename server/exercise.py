@@ -10,7 +10,7 @@ goals read, bounded: server/history.py), the control values at the reset and the
 control changes since (the *log*, stored with every attempt as its evidence), and which
 goals the server has already checked by itself.
 
-Attempts and opened hints are handed to the hub as plain dicts in :attr:`Exercise.records`
+Attempts and opened hints are handed to the hub as records in :attr:`Exercise.records`
 (the database is written off the worker, server/app.py); an anonymous session (no
 student name) is graded the same way and nothing is stored.
 """
@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from server.check_language import Check, CheckError
+from server.database import AttemptRecord
 from server.grading import (
     Evidence,
     Grade,
@@ -72,6 +73,16 @@ class StudentContext:
     best: dict[str, float] = field(default_factory=dict)  # task -> best points so far
     answers: dict[str, int] = field(default_factory=dict)  # task -> answers given
     hints_open: dict[str, int] = field(default_factory=dict)  # task -> hints opened
+
+
+@dataclass(frozen=True)
+class OpenedHint:
+    """A hint a student opened (``index`` 0-based), to be stored."""
+
+    student_id: str
+    lesson_id: str
+    task_id: str
+    index: int
 
 
 @dataclass
@@ -139,7 +150,7 @@ class Exercise:
         started = time.monotonic() if now is None else now
         self.state = {task_id: _TaskState(since=started) for task_id in self.tasks}
         self.truth_jobs: dict[str, Future[tuple[float, str]]] = {}
-        self.records: list[dict[str, Any]] = []
+        self.records: list[AttemptRecord | OpenedHint] = []
         self.log: list[dict[str, Any]] = []
         self.initial: dict[str, Any] = {}
         self.changed: dict[str, float] = {}
@@ -267,7 +278,7 @@ class Exercise:
         state.failed_since_hint, state.since, state.moved_since_hint = 0, now, False
         if self.context.student_id is not None:
             self.records.append(
-                {"kind": "hint", "lesson_id": self.lesson_id, "task_id": task_id, "index": opened}
+                OpenedHint(self.context.student_id, self.lesson_id, task_id, opened)
             )
         return HintMessage(
             type="hint",
@@ -353,21 +364,21 @@ class Exercise:
             if measured["value"] is not None and not math.isfinite(measured["value"]):
                 measured["value"] = None  # JSON has no infinity (a never-settling run)
             self.records.append(
-                {
-                    "kind": "attempt",
-                    "lesson_id": self.lesson_id,
-                    "lesson_hash": self.context.lesson_hash,
-                    "task_id": task.id,
-                    "task_kind": task.kind,
-                    "passed": grade.passed,
-                    "points": points,
-                    "max_points": float(task.points),
-                    "measured": measured,
-                    "answer": answer,
-                    "hints_used": self.context.hints_open.get(task.id, 0),
-                    "auto": auto,
-                    "evidence": evidence.to_json() if evidence is not None else {},
-                }
+                AttemptRecord(
+                    student_id=self.context.student_id,
+                    lesson_id=self.lesson_id,
+                    lesson_hash=self.context.lesson_hash,
+                    task_id=task.id,
+                    kind=task.kind,
+                    passed=grade.passed,
+                    points=points,
+                    max_points=float(task.points),
+                    measured=measured,
+                    answer=answer,
+                    hints_used=self.context.hints_open.get(task.id, 0),
+                    auto=auto,
+                    evidence=evidence.to_json() if evidence is not None else {},
+                )
             )
         result = ResultMessage(
             type="result",

@@ -39,6 +39,7 @@ from server.history import CHECK_HZ, HISTORY_S, History
 from server.lesson_file import LessonIssue, line_finder
 from server.page import Page
 from server.protocol import ProtocolError
+from server.session import finite_prefix
 from server.simulations import build_simulations
 from server.tasks import (
     ChoiceTask,
@@ -233,21 +234,16 @@ def headless_history(
         n = max(1, stop - row)
         blocks = {name: sim.step(n) for name, sim in sims.items()}
         k = min(block.shape[0] for block in blocks.values())
-        finite = min(_finite_rows(block[:k]) for block in blocks.values())
+        finite = min(finite_prefix(block[:k]) for block in blocks.values())
         history.record(blocks, row, finite)
         row += finite
         if finite < n:
-            bad = next(name for name, sim in sims.items() if sim.diverged or finite < n)
+            bad = next((name for name, sim in sims.items() if sim.diverged), next(iter(sims)))
             why = sims[bad].diverged
             diverged = f"{bad} diverged at t = {row * dt:.3f} s" + (
                 f": {why.message}" if why is not None else ""
             )
     return HeadlessRun(sims, page, history, row, diverged)
-
-
-def _finite_rows(block: np.ndarray) -> int:
-    bad = ~np.isfinite(block).all(axis=1)
-    return int(np.argmax(bad)) if bad.any() else block.shape[0]
 
 
 # ---------------------------------------------------------------------------------------

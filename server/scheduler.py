@@ -38,7 +38,8 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
-from server.exercise import Exercise, StudentContext
+from server.database import AttemptRecord
+from server.exercise import Exercise, OpenedHint, StudentContext
 from server.grading import TruthCache, apply_variant
 from server.outbox import Outbox
 from server.page import Page
@@ -105,7 +106,7 @@ class Hub:
         # Predict truths: headless runs, one at a time, beside the live sessions.
         self.truths = TruthCache()
         self.grading_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptlab-grade")
-        self.store: Callable[[Session, list[dict[str, Any]]], None] | None = None
+        self.store: Callable[[list[AttemptRecord | OpenedHint]], None] | None = None
         """Where the attempts and opened hints of a session go (server/app.py: the
         database, written off the event loop); None: they are dropped."""
 
@@ -221,7 +222,7 @@ class Hub:
             if exercise is not None and exercise.records:
                 records, exercise.records = exercise.records, []
                 if self.store is not None:
-                    self.store(session, records)
+                    self.store(records)
             if session.closed:
                 continue
             for message in messages:

@@ -331,7 +331,7 @@ class Session:
         k = n
         diverged_run: str | None = None
         for run, block in blocks.items():
-            finite_rows = _finite_prefix(block)
+            finite_rows = finite_prefix(block)
             if finite_rows < k:
                 k = finite_rows
             if diverged_run is None and (self.sims[run].diverged is not None or finite_rows < n):
@@ -429,7 +429,7 @@ class Session:
         )
 
 
-def _finite_prefix(block: np.ndarray) -> int:
+def finite_prefix(block: np.ndarray) -> int:
     """Number of leading rows of ``block`` with only finite numbers."""
     if block.size == 0:
         return block.shape[0]
