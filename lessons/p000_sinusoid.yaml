@@ -12,10 +12,50 @@ steps:
       Each time $\dot q_i$ changes sign, the friction torque jumps by about
       $2 \alpha_0 \approx 70$ N m. A smooth network must round this jump off; the jump
       nodes $\varphi_k(\dot q)$ represent it exactly.
+    tasks:
+      - id: one_node
+        kind: goal
+        prompt: |
+          Of the jump nodes $\varphi_k$, $k = 0, 1, 2, \dots$, only one is discontinuous at
+          $\dot q = 0$. Find the **smallest number of jump nodes per joint** that still
+          holds joint 1 of the augmented NN within **45 mrad RMS over 10-20 s** (with 3
+          nodes it is about 39 mrad). Keep $\omega = 1$ rad/s, set the slider, press reset
+          and let it run to 20 s.
+        check: >
+          rms(run.augmented_nn.e[0], start=10 s, end=20 s) < 45 mrad
+          and control.jump_nodes <= 1
+          and control.omega >= 0.95 rad/s and control.omega <= 1.05 rad/s
+        at: 20
+        solution: {jump_nodes: 1}
+        hints:
+          - '$\varphi_k(z) = (1 - e^{-z})^k$ for $z \ge 0$ and 0 below. Which $k$ jumps at $z = 0$, and which start from 0 smoothly?'
+          - '0 nodes is too few. Try 1: the unit step $\varphi_0$ alone.'
   - title: Compare the errors
     text: |
       The whole-run RMS error orders PD > standard NN > augmented NN. Look at the error
       spikes at each velocity reversal.
+    tasks:
+      - id: bias_is_not_enough
+        kind: choice
+        prompt: |
+          On the **step**, the augmented NN did as well with 0 jump nodes as with 3: the
+          bias row of $W_2$ held the end of the step. Slide **jump nodes** to 0 here (the
+          bias row stays), reset and compare joint 2 with the standard NN over the last
+          5 s. What happens, and why?
+        options:
+          - id: lead_gone
+            text: 'The augmented NN falls back to about the standard NN on joint 2: a bias is one constant per joint, but the friction flips sign at every reversal, and only a node that switches with $\dot q$ can follow it.'
+          - id: same_as_step
+            text: "Nothing changes: the fast bias row does the work here too, as on the step."
+          - id: unstable
+            text: "The augmented NN becomes unstable: without jump nodes its fast rate E is too high."
+          - id: better
+            text: "It gets better: with fewer nodes the network learns faster."
+        correct: [lead_gone]
+        hints:
+          - "Compare the ghosts' joint 2 errors after 15 s with 0 and with 3 jump nodes, each from a reset."
+          - 'On the step, $\dot q$ ends at 0 from one side and stays; here it changes sign every $\pi$ s.'
+        unlock: {seconds: 60}
 experiment:
   system: two_link_arm
   reference: {kind: sinusoid, amplitude: [1.0, 1.0], omega: [1.0, 1.0], phase: [0.0, 1.5707963267948966]}
@@ -36,6 +76,14 @@ controls:
     max: 3.0
     step: 0.1
     unit: rad/s
+  - id: jump_nodes
+    label: Jump nodes per joint (augmented NN)
+    path: controller.jump_nodes
+    target: augmented_nn
+    widget: slider
+    min: 0
+    max: 4
+    step: 1
 plots:
   - {id: error, title: "Position errors", signals: [e], unit: rad}
   - {id: friction, title: "True friction vs network's jump part", signals: [f_friction, f_hat_jump], unit: "N m"}

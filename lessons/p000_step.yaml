@@ -1,5 +1,9 @@
 # Paper 000 (Selmic & Lewis), Sec. 7, Figs. 7.2-7.4: a 1 rad step on both joints from
 # rest, PD against the standard NN and the NN augmented with jump-approximation nodes.
+# For the instructor (tasks): measured on seeds 0-9 (the lesson runs seed 0), RMS over 8-10 s:
+#   PD joint 2 at 10 s: 0.575 rad on every seed (PD has no random weights)
+#   joint 2, augmented NN 3 jump nodes 3.3-8.2 mrad; 0 jump nodes (bias row of W2 kept)
+#   0.1-2.0 mrad; standard NN 2.0-112 mrad (seed 0: 3.5 / 0.9 / 50.8 mrad).
 title: "Paper 000 reproduced: step response of PD, standard NN and augmented NN"
 summary: >
   The two-link arm of Selmic & Lewis with Stribeck friction steps to 1 rad on both joints.
@@ -12,6 +16,22 @@ steps:
       $q_d = (1, 1)$ rad. The solid arm is **PD**, the ghosts are the **standard NN** and
       the **augmented NN**. All three use $r = \dot e + \Lambda e$ with $\Lambda = 5$ and
       $K_v = 20$.
+    tasks:
+      - id: pd_joint2
+        kind: predict
+        prompt: |
+          Before you press play: joint 1 of the PD arm cannot lift at all (gravity and
+          static friction need more than the 100 N m PD gives it at 1 rad of error).
+          Joint 2 moves and then sticks short of its target. Predict **PD's joint 2
+          error** once it has stopped, in rad.
+        answer: "final(run.pd.e[1])"
+        unit: rad
+        duration: 3
+        tolerance: {relative: 0.12}
+        hints:
+          - 'Once joint 2 stops, its PD torque $K_v \Lambda e_2 = 100\,e_2$ N m is all that holds it against gravity and friction.'
+          - 'Link 2 carries $m_2 = 2.3$ kg at $a_2 = 1$ m: gravity $m_2 g a_2 \cos(q_1 + q_2)$ with $q_1 = 0$; it moves up against the Coulomb friction $\alpha_0 = 38$ N m of joint 2 until the torque no longer beats both.'
+        unlock: {seconds: 60}
   - title: The claim of the paper
     text: |
       PD keeps a large steady-state error, the standard NN reduces it but leaves a
@@ -19,6 +39,27 @@ steps:
       error plot settle. In this simulation that holds on average over the random
       initial weights $V_1$ (seeds 0-9): on 9 of the 10 seeds per joint, while on one
       (seed 3) the standard net happens to stick closer on joint 2.
+    tasks:
+      - id: zero_nodes
+        kind: choice
+        prompt: |
+          Slide **jump nodes per joint** to 0, press reset and let it run to 10 s. The
+          augmented NN now has no jump node at all, yet it still ends joint 2 far closer
+          to the target than the standard NN. Why?
+        options:
+          - id: bias_row
+            text: 'Its jump layer $W_2$ keeps a bias row, learnt at its own fast rate $E = 35$: one constant per joint, which is all it takes to hold the constant gravity and friction torque at the end of a step.'
+          - id: is_standard
+            text: "It does not: with 0 jump nodes it is the standard NN, and the two end the same."
+          - id: other_weights
+            text: 'It drew other random first-layer weights $V_1$ and got luckier.'
+          - id: hidden_nodes
+            text: "The jump nodes stay active inside the network; the slider only changes the plot."
+        correct: [bias_row]
+        hints:
+          - "Compare the two NN ghosts on joint 2 after the reset: do they end the same?"
+          - "Both nets start from the same seed, so the same $V_1$. What is left in $W_2$ when it has no jump node? (The lesson *Is it the jump, or the learning rate?* takes this apart.)"
+        unlock: {seconds: 60}
 experiment:
   system: two_link_arm
   reference: {kind: step, amplitude: [1.0, 1.0]}
