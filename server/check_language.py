@@ -196,6 +196,8 @@ class CheckData(Protocol):
     """What the server (the history of a live run) gives a check to evaluate on."""
 
     now: float  # current simulated time [s]
+    # Optional ``kept_from`` [s]: samples before it were dropped (a bounded history); a
+    # window reaching before it cannot be measured. 0 when absent.
     duration: float  # the lesson's duration [s]
 
     def series(self, run: str, signal: str, column: int) -> tuple[np.ndarray, np.ndarray]:
@@ -858,6 +860,13 @@ def _reduction(
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise _UnmeasurableError(f"the window {lo}–{hi} s of {series.text} is not finite")
         context.window_start = min(context.window_start, lo)
+        kept_from = float(getattr(context.data, "kept_from", 0.0))
+        if lo < kept_from - _TIME_TOLERANCE:
+            # A session keeps a bounded history: an old window is gone, not partial.
+            raise _UnmeasurableError(
+                f"the window of {series.text} starts at {lo:.2f} s, but only the samples "
+                f"from {kept_from:.2f} s on are kept"
+            )
         if hi > now + _TIME_TOLERANCE and lo <= hi:
             # Half a window is not the window: 8-9 s must not pass a goal over 8-10 s.
             raise _UnmeasurableError(

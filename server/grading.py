@@ -167,6 +167,11 @@ class RunData:
     sims: Mapping[str, Simulation]
     default_run: str
 
+    @property
+    def kept_from(self) -> float:
+        """[s] the oldest time the history still holds (samples before were dropped)."""
+        return self.history.dropped_before
+
     def series(self, run: str, signal: str, column: int) -> tuple[np.ndarray, np.ndarray]:
         return self.history.series(run, signal, column)
 
@@ -435,8 +440,6 @@ def check_tasks(lesson: Lesson, file: str, self_test: bool = True) -> list[Lesso
             except ProtocolError as exc:
                 issue(index, "solution" if isinstance(task, GoalTask) else "settings",
                       exc.message)  # fmt: skip
-        if isinstance(task, GoalTask) and goal_time(task, lesson) > HISTORY_S:
-            issue(index, "at", f"checks after {HISTORY_S:g} s cannot be kept")
         if isinstance(task, PredictTask):
             try:
                 unit_factor(task.unit)
