@@ -2,6 +2,18 @@
 # 4 kg follows a figure eight under three controllers that all believe it is unloaded.
 # dt: the plant is integrated with RK4 at 0.01 s as in the paper's simulation (SPEC 0);
 # the controllers sample at Ts = 0.1 s with a zero-order hold.
+# For the instructor (tasks): nothing here is random and the lesson has no variants, so
+# every number below is the one every student sees. Mean ||e|| over 50-100 s [mm]:
+#                      ANSMC   Martins   FLC
+#   paper (slip, 4 kg)   5.7     37.7    38.6
+#   slip off, 4 kg       1.0      6.6    10.5    (predict flc_without_slip)
+#   slip off, 2DX        0.8      3.5     6.3
+# ANSMC Gamma = 0 gives the same 5.6 mm as Gamma = 0.001. RMS of w_ref over 28-42 s
+# (find_the_buzz), rad/s: Gamma <= 0.036 -> 0.59-0.66; 0.037 -> 0.85; 0.045 -> 0.92;
+# 0.1 -> 1.05 (w_ref then hits its 1.745 rad/s limit). With the real robot = the model
+# (2DX) or the 3DX the same RMS stays 0.66-0.69 up to Gamma = 0.1 and passes 0.8 only
+# near 0.25; with the controller's model set to the loaded robot it stays at 0.60-0.66
+# up to 0.3: the buzz needs a robot that answers faster than the model believes.
 title: "Three controllers racing on the figure eight"
 summary: >
   A loaded Pioneer 2DX, 10 % wheel slip and a skid in the turns: feedback linearisation
@@ -36,16 +48,116 @@ steps:
       start the robot a little elsewhere and it can flip, and from a start heading just
       below zero Martins' estimate winds up while $\omega_{ref}$ saturates and it ends
       far worse than FLC. Only the ANSMC's lead holds in every case the lab tried.
+    tasks:
+      - id: why_martins_stalls
+        kind: choice
+        prompt: |
+          Martins' controller adapts six parameters online, yet over six laps it ends
+          level with the FLC, which learns nothing. Why does its learning buy so little here?
+        options:
+          - id: kinematic
+            text: >
+              Most of the error is the wheel slip, which moves the point of interest
+              directly. Martins' six parameters describe only the velocity dynamics
+              $\dot u, \dot\omega$, so no estimate $\hat\theta$ can cancel the slip; it can
+              only fix the smaller part of the error that the 4 kg load causes.
+          - id: too_slow
+            text: >
+              Its estimator gains $\gamma$ are small: given a few more laps it would
+              catch up with the ANSMC.
+          - id: switching
+            text: >
+              It has no switching term: the ANSMC's $\Gamma\,\mathrm{sign}(S)$ is what
+              makes it robust to the load and the slip.
+          - id: wrong_start
+            text: >
+              Its estimate starts at the unloaded robot's parameters and cannot move far
+              enough to learn the 4 kg.
+        correct: [kinematic]
+        hints:
+          - "Watch Martins' curve in the **error norm** plot from lap to lap: does it keep falling?"
+          - "Step 4 lets you test it: switch the slip off and see which controller gains the most."
+        unlock: {seconds: 60}
   - title: "4. Switch the slip off"
     text: |
       Toggle **wheel slip** off. Every controller improves, Martins most (it can now
       learn all that is wrong), yet the ordering stays. Slip is a *kinematic*
       uncertainty: only the ANSMC's surface and network see it.
+    tasks:
+      - id: flc_without_slip
+        kind: predict
+        prompt: |
+          Before you toggle: with the slip, the FLC's mean error norm over 50-100 s is
+          about 38.6 mm. Predict it with **wheel slip off** (the robot still carries the
+          4 kg the FLC does not know about).
+        answer: "mean(run.flc.e_norm[0], start=50 s, end=100 s)"
+        unit: mm
+        settings: {slip: false}
+        duration: 100
+        tolerance: {relative: 0.4}
+        hints:
+          - >
+            Of the two things the FLC's model gets wrong, the 4 kg only change how fast the
+            robot's velocity loops answer a command; the slip moves the point of interest
+            by 10 % of its speed, all the time, and the FLC has no integral to take it out.
+          - "Most of the 38.6 mm is the slip: without it the FLC keeps between a fifth and a third of its error."
+        unlock: {seconds: 60}
   - title: "5. Smooth commands (Fig. 6)"
     text: |
       The **commands** plot shows $u_{ref}, \omega_{ref}$ of every run: no chattering,
       because $\Gamma$ is tiny and the network, not the switching term, does the
       compensating. Raise **$\Gamma$** to 0.1 and watch $\omega_{ref}$ start to buzz.
+
+      Between the paper's 0.001 and 0.1 there is a point where the buzz sets in. The
+      switching term acts once per controller sample (every 0.1 s) and always with the
+      full size $\Gamma$, however small $S$ is.
+    tasks:
+      - id: find_the_buzz
+        kind: goal
+        prompt: |
+          Find where the switching term starts to chatter. Raise **Γ** a little at a time,
+          pressing **reset** after each change and letting the run reach t = 42 s, until
+          $\omega_{ref}$ buzzes: RMS of the ANSMC's $\omega_{ref}$ over 28-42 s **above
+          0.75 rad/s** (it is about 0.60 rad/s with Γ = 0.001), with **Γ below 0.05**
+          and the paper's loaded robot (Pioneer 2DX + 4 kg).
+        check: >
+          rms(run.ansmc.tau[1], start=28 s, end=42 s) > 0.75
+          and control.gamma < 0.05 and control.robot == "pioneer_2dx_4kg"
+        at: 42
+        solution: {gamma: 0.045}
+        hints:
+          - >
+            Watch the **commands** plot during the second lap (t = 30-40 s). Γ = 0.001 is
+            smooth and 0.1 buzzes: halve the interval between them each time.
+          - "The onset is sharp and lies just below 0.04 on the loaded robot: try 0.045, reset and wait for t = 42 s."
+      - id: buzz_without_load
+        kind: choice
+        prompt: |
+          Now select **the real robot: Pioneer 2DX**, the controller's own model, and
+          search again. Where does the buzz begin, and why?
+        options:
+          - id: same
+            text: >
+              At about the same Γ: the buzz comes from the switching term, and the
+              controller is the same whatever robot it drives.
+          - id: later
+            text: >
+              Only at a several times larger Γ: the loaded robot answers a velocity
+              command about twice as fast as the controller's model assumes
+              ($\theta_2$ = 0.137 s against 0.277 s), so every flip of the sign term
+              kicks it twice as hard as designed.
+          - id: earlier
+            text: >
+              Earlier: with no load left to compensate, the switching term is a larger
+              part of the command and dominates it.
+          - id: never
+            text: >
+              Never, up to Γ = 0.5: without the load there is nothing left for the
+              switching term to react to.
+        correct: [later]
+        hints:
+          - "Try Γ = 0.05, 0.1, 0.2 and 0.3 with the unloaded robot, resetting each time, and watch the second lap."
+        unlock: {seconds: 60}
 experiment:
   system: unicycle
   plant: {robot: pioneer_2dx_4kg}
