@@ -10,7 +10,8 @@ adaptlab class add CODE [--name N] | class list        the classes students join
 adaptlab grades [--class CODE] [--out FILE.csv]         the gradebook (Canvas/Moodle CSV)
 adaptlab approx                                         paper 000 Sec. 5.3 as JSON
 adaptlab schema                                         regenerate lessons/lesson.schema.json
-adaptlab studio LESSON.yaml [--port 8080]               instructor's studio (viser)
+adaptlab studio LESSON.yaml [--port 8080] [--lessons DIR] [--host H --allow-remote]
+                                                        instructor's studio (viser), token-locked
 """
 
 from __future__ import annotations
@@ -75,8 +76,13 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("studio", help="instructor's studio (viser) for one lesson")
     p.add_argument("lesson", type=Path)
-    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="interface (default 127.0.0.1; any other needs --allow-remote)")
     p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow a --host other machines can reach (the token is still needed)")
+    p.add_argument("--lessons", type=Path, default=None,
+                   help="directory 'Save lesson' writes into (default: the lesson's own)")
     p.set_defaults(func=_studio)
 
     args = parser.parse_args(argv)
@@ -166,14 +172,26 @@ def _schema(args) -> int:
 
 
 def _studio(args) -> int:
+    from pydantic import ValidationError
+
     from server.lesson import LessonError
-    from server.studio import run_studio
+    from server.settings import Settings
+    from server.studio import StudioError, check_bind_host, run_studio
 
     try:
-        run_studio(args.lesson, args.host, args.port)
+        check_bind_host(args.host, args.allow_remote)
+        settings = Settings()
+        run_studio(args.lesson, args.host, args.port, allow_remote=args.allow_remote,
+                   lessons_dir=args.lessons, settings=settings)
     except LessonError as exc:
         print(exc, file=sys.stderr)
         return 1
+    except StudioError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except ValidationError as exc:
+        print(f"adaptlab studio: the ADAPTLAB_* settings are invalid:\n{exc}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -1,4 +1,5 @@
-"""The instructor's studio on a real viser server: parameters, stepping, saving."""
+"""The instructor's studio on a real viser server: parameters, stepping, saving (who may
+drive it: tests/test_studio_security.py)."""
 
 import socket
 import time
@@ -20,8 +21,8 @@ def _free_port() -> int:
 
 
 @pytest.fixture
-def studio():
-    st = Studio(LESSONS / "p000_jump_nodes.yaml", port=_free_port())
+def studio(tmp_path):
+    st = Studio(LESSONS / "p000_jump_nodes.yaml", port=_free_port(), lessons_dir=tmp_path)
     st.start()
     yield st
     st.stop()
@@ -45,7 +46,7 @@ def test_studio_steps_applies_and_saves(studio, tmp_path):
     studio.set("augmented_nn", "controller.E", 50.0)
     studio.set("standard_nn", "friction.joint2.alpha0", 30.0)
     target = tmp_path / "saved.yaml"
-    assert "Saved" in studio.save(target)
+    assert "Saved" in studio.save("saved.yaml")
     lesson = load_lesson(target)
     aug = lesson.experiment.controllers["augmented_nn"]
     assert (aug.jump_nodes, aug.E) == (2, 50.0)
@@ -68,7 +69,7 @@ def test_studio_saves_every_control_of_every_lesson(path, tmp_path):
     """What the instructor changes in the studio, the saved lesson holds: each control of
     the lesson, changed to another allowed value, is in the saved file and in the
     simulation built from it."""
-    st = Studio(path, port=_free_port())
+    st = Studio(path, port=_free_port(), lessons_dir=tmp_path)
     try:
         expected = []
         for c in st.lesson.controls:
@@ -81,7 +82,7 @@ def test_studio_saves_every_control_of_every_lesson(path, tmp_path):
                 expected.append((run, c.path, value))
         assert expected, f"{path.stem}: no control changed"
         target = tmp_path / "saved.yaml"
-        message = st.save(target)
+        message = st.save("saved.yaml")
         assert message.startswith("Saved"), message
     finally:
         st.stop()
