@@ -59,15 +59,6 @@ class Parameter:
         return self.get()
 
 
-@dataclass(frozen=True)
-class Divergence:
-    """Why a run stopped: at time t [s], in plain words, and which setting to lower."""
-
-    t: float
-    message: str
-    advice: str
-
-
 # Why a kernel stopped: the second value every ``_advance`` returns. Plain ints, so the
 # numba kernels compare against them as literals; each system says in plain words what a
 # code means for its robot in its ``STOPS`` table (``Explanation``).
@@ -81,13 +72,38 @@ SINGULAR = 6  # the arm reached a singular pose
 
 
 @dataclass(frozen=True)
+class Divergence:
+    """Why a run stopped: at time t [s], in plain words, and which setting to lower;
+    ``reason`` is the kernel's stop code (``NONFINITE`` ... ``SINGULAR``), the key of
+    ``Simulation.STOPS`` and of ``Simulation.culprits``."""
+
+    t: float
+    message: str
+    advice: str
+    reason: int = NONFINITE
+
+
+@dataclass(frozen=True)
 class Explanation:
-    """A stop reason in plain words. ``message`` and ``advice`` are format strings with
-    ``{t}`` (time [s], 3 decimals) and ``{lower}`` (the settings the system names for
-    the controller that ran, ``Simulation.to_lower()``)."""
+    """A stop reason in plain words, and the settings it implicates. ``message`` and
+    ``advice`` are format strings with ``{t}`` (time [s], 3 decimals) and ``{lower}``
+    (the settings the system names for the controller that ran, ``Simulation.to_lower()``).
+
+    ``culprits``: the parameters whose departure from the lesson's values drives this
+    stop, most likely first, separated by spaces; a bare name is ``controller.<name>``
+    (its key in a run's controller), any other a path of the system's ``TABLE``. No
+    direction is implied (PID's integral action runs away with Ki too high *or* Kv too
+    low): a setting is brought back towards its lesson value.
+    """
 
     message: str
     advice: str = "Reset, then lower {lower}."
+    culprits: str = ""
+
+    @property
+    def culprit_paths(self) -> tuple[str, ...]:
+        """``culprits`` as parameter paths, in order."""
+        return tuple(n if "." in n else f"controller.{n}" for n in self.culprits.split())
 
 
 SignalSpec = tuple[str, int, str, tuple[str, ...], str]  # name, width, unit, labels, doc
@@ -190,6 +206,17 @@ class Simulation:
 
         self.bind(path, get, put or write)  # fmt: skip
 
+    def bind_attribute(self, path: str, obj: Any, name: str) -> None:
+        """Make ``path`` live, stored as the attribute ``name`` of ``obj`` (a reference, a
+        force) and held as its spec's kind: a float, int, bool, choice or (width,) array."""
+        cast = {"float": float, "int": int, "bool": bool, "choice": str}.get(self.TABLE[path].kind)
+
+        def held(x: Any) -> Any:
+            return np.array(x, dtype=float) if cast is None else cast(x)
+
+        self.bind(path, lambda: held(getattr(obj, name)),
+                  lambda value: setattr(obj, name, held(value)))  # fmt: skip
+
     def bind_slots(
         self,
         layout: VectorLayout,
@@ -270,11 +297,40 @@ class Simulation:
             "The simulation produced a non-finite number at t = {t} s."
         )
         words = {"t": f"{t:.3f}", "lower": self.to_lower()}
-        return Divergence(t, how.message.format(**words), how.advice.format(**words))
+        return Divergence(t, how.message.format(**words), how.advice.format(**words), reason)
 
     def to_lower(self) -> str:
         """The settings to lower after a divergence, in words (e.g. "the gain Kv")."""
         return "the gains"
+
+    def culprits(self, reason: int | None = None) -> list[str]:
+        """The parameter paths a stop implicates, most likely first: what a student may
+        bring back towards its lesson value (the server words the advice from the
+        lesson's controls bound to these paths; ``to_lower`` stays the headless words).
+
+        ``reason``: a stop code (``NONFINITE`` ... ``SINGULAR``); by default the one this
+        run stopped for, [] while it has not. Every path is a spec of ``TABLE`` and a live
+        parameter of this run (``parameters()``), at most once.
+        """
+        if reason is None:
+            if self.diverged is None:
+                return []
+            reason = self.diverged.reason
+        out: list[str] = []
+        for path in self._culprits(int(reason)):
+            if path in self.TABLE and path in self._params and path not in out:
+                out.append(path)
+        return out
+
+    def _culprits(self, reason: int) -> list[str]:
+        """The suspects of stop ``reason`` for the controller that ran: its ``STOPS``
+        entry's (``Explanation.culprits``; an entry naming none, or a code without an
+        entry, has the non-finite entry's); a system whose suspects depend on its state
+        narrows them here."""
+        how = self.STOPS.get(reason)
+        if how is None or not how.culprits:
+            how = self.STOPS.get(NONFINITE)
+        return list(how.culprit_paths) if how is not None else []
 
     def _times(self, n: int) -> np.ndarray:
         """(n,) times [s] of the next n steps."""

@@ -154,13 +154,15 @@ C_FRIC, C_FHAT, C_FJUMP, C_FTRUE = _C["f_friction"], _C["f_hat"], _C["f_hat_jump
 C_NW1, C_NW2, C_NV1, N_COLUMNS = _C["norm_W1"], _C["norm_W2"], _C["norm_V1"], _C["_width"]
 
 STOPS = {
-    WEIGHTS: Explanation("The network weights grew without bound at t = {t} s."),
+    WEIGHTS: Explanation("The network weights grew without bound at t = {t} s.",
+                         culprits="E S T k Lambda"),
     TOO_FAST: Explanation(
         f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {{t}} s: the loop is unstable.",
-        "Reset, then lower {lower} or Kv.",
+        "Reset, then lower {lower} or Kv.", culprits="Kv Ki Lambda E S T Kz Zb",
     ),
-    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s."),
-}
+    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s.",
+                           culprits="E S Kv T Ki Lambda k Kz"),
+}  # fmt: skip
 
 
 # nogil: the server steps sessions on worker threads, which then really run in parallel.

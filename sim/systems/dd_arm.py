@@ -119,11 +119,16 @@ C_LOAD, C_TLOAD, C_WHAT, C_NOM = _C["load"], _C["tau_load"], _C["w_hat"], _C["ta
 C_XI2, C_P2, C_NN, C_SIG = _C["xi2"], _C["P2"], _C["nn_out"], _C["sigma"]
 
 STOPS = {
-    WEIGHTS: Explanation("The adaptive parameters grew without bound at t = {t} s."),
+    WEIGHTS: Explanation("The adaptive parameters grew without bound at t = {t} s.",
+                         culprits="alpha a1 a2 Kp Kv eta_h eta1 eta2 d clamp_guard "
+                                  "plant.torque_limit"),
     TOO_FAST: Explanation(f"A joint spun faster than {MAX_SPEED:g} rad/s at t = {{t}} s (the "
-                          "motors reach 6 rad/s): the loop is unstable."),  # fmt: skip
-    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s."),
-}
+                          "motors reach 6 rad/s): the loop is unstable.",
+                          culprits="Kp Kv M_bar M_hat d m2_scale m3_scale I2_scale "
+                                   "armature_scale alpha a1 plant.torque_limit"),
+    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s.",
+                           culprits="Kp Kv alpha a1 a2 eta_h eta1 eta2 M_bar M_hat d"),
+}  # fmt: skip
 _TO_LOWER = ("the gains Kp and Kv", "the adaptation rate alpha (or a1, a2)",
              "the learning rates eta1, eta2, eta_h")  # fmt: skip
 
@@ -299,8 +304,6 @@ class DDArmSimulation(Simulation):
         self._p = np.zeros(_N_P)
         self._p[: LAYOUT.size] = LAYOUT.pack(v)
         self._p[_KIND] = KINDS[controller]
-        self._p[_HB : _HB + 3] = self._p[_FB : _FB + 3]
-        self._p[_HL : _HL + 3] = self._p[_FL : _FL + 3]
         self._load_mass, self._r_load = float(v["plant.load_mass"]), float(v["plant.r_load"])
         self._update_links()
         self._scales = {k: float(v[f"controller.{k}"]) for k in _SCALES}
@@ -325,6 +328,10 @@ class DDArmSimulation(Simulation):
 
     # -- state ------------------------------------------------------------------------
     def _restart(self) -> None:
+        # CT's friction model F_hat is measured when a run starts: a reset measures the
+        # plant's friction of now again, as a run built with it would.
+        self._p[_HB : _HB + 3] = self._p[_FB : _FB + 3]
+        self._p[_HL : _HL + 3] = self._p[_FL : _FL + 3]
         q_r, _, _ = self.reference.evaluate(np.zeros(1))
         self.q = q_r[0].copy()  # at rest on the reference [A]
         self.qdot = np.zeros(3)

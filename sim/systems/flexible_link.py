@@ -187,18 +187,22 @@ C_UF, C_HHAT, C_QF, C_DELTA, C_TIP = _C["u_F"], _C["h_hat"], _C["q_f"], _C["delt
 C_QDOT, C_FRIC, C_NW, C_NV = _C["qdot"], _C["friction"], _C["norm_W"], _C["norm_V"]
 
 STOPS = {
-    WEIGHTS: Explanation("The network weights grew without bound at t = {t} s."),
+    WEIGHTS: Explanation("The network weights grew without bound at t = {t} s.",
+                         culprits="F G kappa Lambda alpha"),
     TOO_FAST: Explanation(
         f"The hub turned more than {MAX_ANGLE:g} rad at t = {{t}} s: the loop is unstable.",
         "Reset, then lower {lower}, or the fast-loop gains KpF.",
+        culprits="Kv Ki Lambda F G plant.K_a Kz KpF KdF",
     ),
     BENDING: Explanation(
         f"The beam bent more than {MAX_DEFLECTION:g} m at the tip at t = {{t}} s: the "
         "flexible modes are unstable.",
         "Reset, then lower {lower} or the fast-loop gains KpF and KdF.",
+        culprits="KpF KdF F G Kz Kv Lambda Ki plant.K_a Zm",
     ),
-    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s."),
-}
+    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s.",
+                           culprits="F G KpF KdF Kv Ki Lambda Kz plant.K_a"),
+}  # fmt: skip
 
 
 # nogil: the server steps sessions on worker threads, which then really run in parallel.

@@ -154,7 +154,6 @@ MAX_SPEED = 100.0  # [rad/s] wheel or joint: far beyond any motion of this robot
 MAX_ERROR = 2.0  # [m] ee error: the robot has lost the path
 MAX_WEIGHT = 1e6
 _BLOCK = 2000  # rows per kernel call: bounds the per-call reference arrays
-_SCALAR = {"float": float, "bool": bool}  # a live field's value as its spec's kind
 
 SIGNALS = [
     ("e", 5, "m", ("x", "y", "z", "x_aleph 1", "x_aleph 2"), "task error x_E - x_Ed (7)"),
@@ -181,19 +180,26 @@ C_QDOT = _C["qdot"]
 
 STOPS = {
     WEIGHTS: Explanation("The network weights grew without bound at t = {t} s.",
-                         "Reset, then lower the learning rate Gamma (or use normalised inputs)."),
+                         "Reset, then lower the learning rate Gamma (or use normalised inputs).",
+                         culprits="Gamma inputs Lambda hidden sampled_network"),
     TOO_FAST: Explanation(
         f"A wheel or joint spun faster than {MAX_SPEED:g} rad/s at t = {{t}} s: the loop is "
         "unstable.",
         "Reset, then lower K_P or K, widen the boundary layer phi_b, or raise substeps; with "
-        "the network on, also lower Gamma."),
+        "the network on, also lower Gamma.",
+        culprits="K phi_b Gamma Lambda KI KP force.fz force.fx force.fy"),
     LOST: Explanation(
-        f"The end effector is more than {MAX_ERROR:g} m off the path at t = {{t}} s."),
+        f"The end effector is more than {MAX_ERROR:g} m off the path at t = {{t}} s.",
+        culprits="reference.omega reference.radius reference.rise force.fz force.fx KP K KI"),
     SINGULAR: Explanation(
         "The arm reached a singular pose at t = {t} s (J J^T is not invertible).",
-        "Reset, then lower the reference radius or the gains."),
-    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s."),
+        "Reset, then lower the reference radius or the gains.",
+        culprits="reference.rise reference.radius reference.initial_error reference.omega "
+                 "self_motion_control"),
+    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s.",
+                           culprits="K phi_b Gamma Lambda KI KP"),
 }  # fmt: skip
+_NETWORK = {f"controller.{k}" for k in ("Gamma", "inputs", "hidden", "sampled_network")}
 
 
 # nogil: the server steps sessions on worker threads, which then really run in parallel.
@@ -363,26 +369,19 @@ class MobileManipulatorSimulation(Simulation):
     def to_lower(self) -> str:
         return "the gains K_P and K" + (" or Gamma" if self._p[_P_NN] > 0.5 else "")
 
+    def _culprits(self, reason: int) -> list[str]:  # network settings: only while it is on
+        return [p for p in super()._culprits(reason) if self._p[_P_NN] > 0.5 or p not in _NETWORK]
+
     # -- parameters -----------------------------------------------------------------
     def _register_parameters(self) -> None:
         self.bind_slots(LAYOUT, self._p)
         self.bind("controller.hidden", lambda: self._hidden, self._set_hidden)
         self.bind_slot("plant.g", self._model[5], 2)
         for name in ("radius", "omega", "rise", "initial_error"):
-            self._bind_field(f"reference.{name}", self.reference, name)
-        self._bind_field("force.enabled", self.force, "on")
+            self.bind_attribute(f"reference.{name}", self.reference, name)
+        self.bind_attribute("force.enabled", self.force, "on")
         for name in ("fx", "fy", "fz", "t_on", "t_off"):
-            self._bind_field(f"force.{name}", self.force, name)
-
-    def _bind_field(self, path: str, obj: Any, name: str) -> None:
-        """Make ``path`` live as the attribute ``name`` of ``obj`` (the reference, the force)."""
-        kind = TABLE[path].kind
-
-        def as_value(x: Any) -> Any:
-            return np.array(x, dtype=float) if kind == "vector" else _SCALAR[kind](x)
-
-        self.bind(path, lambda: as_value(getattr(obj, name)),
-                  lambda value: setattr(obj, name, as_value(value)))  # fmt: skip
+            self.bind_attribute(f"force.{name}", self.force, name)
 
     def _set_hidden(self, n: int) -> None:
         self._hidden = int(n)

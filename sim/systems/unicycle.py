@@ -179,13 +179,15 @@ C_YREF, C_S, C_VN, C_DELTA, C_TAUN = _C["y_ref"], _C["S"], _C["v_N"], _C["Delta"
 C_SLIP, C_NW, C_TH, N_COLUMNS = _C["slip"], _C["norm_W"], _C["theta_hat"], _C["_width"]
 
 STOPS = {
-    WEIGHTS: Explanation("The adaptive weights grew without bound at t = {t} s."),
+    WEIGHTS: Explanation("The adaptive weights grew without bound at t = {t} s.", culprits=(
+        "lambda_w lambda_phi gamma freeze_when_saturated sigma k plant.w_max lambda_c lambda_eta")),
     LOST: Explanation(
         f"The robot drove more than {MAX_DISTANCE:g} m away from the figure eight at "
-        "t = {t} s: the loop is unstable."
-    ),
-    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s."),
-}
+        "t = {t} s: the loop is unstable.",
+        culprits="k K_S k_xy k_u k_w lambda_w gamma slip.kappa_s slip.kappa_lat"),
+    NONFINITE: Explanation("The simulation produced a non-finite number at t = {t} s.",
+                           culprits="lambda_w lambda_phi gamma k K_S k_xy k_u k_w"),
+}  # fmt: skip
 
 
 def substeps(Ts: float, dt: float) -> int:
