@@ -148,7 +148,11 @@ async def student(
             await ws.send(orjson.dumps(message).decode())
 
     try:
-        async with websockets.connect(url, max_size=2**22, open_timeout=30) as ws:
+        # Each student from an address of their own, as in a classroom (the server limits
+        # sessions per address: ADAPTLAB_MAX_SESSIONS_PER_CLIENT).
+        async with websockets.connect(
+            url, max_size=2**22, open_timeout=30, local_addr=student_address(seed)
+        ) as ws:
             stats.connect_s = time.perf_counter() - opened
             changer = asyncio.create_task(change_controls(ws))
             try:
@@ -192,6 +196,11 @@ async def student(
     except Exception as exc:  # a refused or dropped socket is a result, not a crash
         stats.errors.append(f"{type(exc).__name__}: {exc}")
     return stats
+
+
+def student_address(index: int) -> tuple[str, int]:
+    """The loopback address (127.0.0.0/8) of the ``index``-th simulated student."""
+    return (f"127.0.{1 + index // 250}.{1 + index % 250}", 0)
 
 
 def _control_values(control: dict[str, Any] | None) -> tuple[Any, Any]:

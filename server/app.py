@@ -33,14 +33,13 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import math
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
 import orjson
-from fastapi import FastAPI, HTTPException, Query, Request, WebSocket, WebSocketDisconnect
+from fastapi import FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import Response
 from starlette.middleware.gzip import GZipMiddleware
 
@@ -48,10 +47,11 @@ from server.assets import Assets
 from server.catalogue import LessonCatalog, LessonEntry
 from server.classroom import Classroom
 from server.classroom import add_routes as add_classroom_routes
+from server.downloads import downloads_router
 from server.outbox import pump
-from server.protocol import ErrorCode, ProtocolError, encode, finite_json
-from server.scheduler import Hub, ServerFullError
-from server.security import SecurityMiddleware, origin_allowed
+from server.protocol import ErrorCode, ProtocolError, encode
+from server.scheduler import Hub, ServerFullError, TooManySessionsError
+from server.security import SecurityMiddleware, client_address, origin_allowed
 from server.settings import Settings
 from server.tasks import public_task
 
@@ -102,7 +102,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.catalog = catalog
     app.state.hub = hub
     app.state.classroom = classroom
-    app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes)
+    # Level 5, not Starlette's 9: a large download's CSV compresses 5-7x faster for 7% more
+    # bytes, and this runs beside the live sessions.
+    app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes, compresslevel=5)
     app.add_middleware(SecurityMiddleware)  # added last: the outermost, sees every request
     refused_origins: set[str] = set()
 
@@ -178,42 +180,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             raise HTTPException(404, f"no lesson schema at {path}; `adaptlab schema` writes it")
         return Response(path.read_bytes(), media_type="application/schema+json")
 
-    @app.get("/api/lessons/{lesson_id}/run")
-    def headless_run(
-        lesson_id: str,
-        controller: str | None = Query(None, description="run name; default the first"),
-        duration: float | None = Query(None, description="[s]; default the lesson's"),
-        format: Literal["csv", "json"] = Query("json"),
-        hz: float | None = Query(None, description="sample rate [Hz]; default 1000"),
-    ) -> Response:
-        """Run one controller headless from t = 0 and download every signal
-        (the CSV layout is in server/headless.py)."""
-        lesson = lesson_or_error(lesson_id)
-        name = controller or lesson.runs[0]
-        if name not in lesson.experiment.controllers:
-            raise HTTPException(
-                422,
-                f"no controller {name!r} in {lesson_id} "
-                f"(it has {', '.join(lesson.experiment.controllers)})",
-            )
-        seconds = float(lesson.experiment.duration if duration is None else duration)
-        if not (math.isfinite(seconds) and 0 < seconds <= settings.max_run_duration_s):
-            raise HTTPException(
-                422,
-                f"duration must be within (0, {settings.max_run_duration_s:g}] s, not {duration}",
-            )
-        rate = settings.run_sample_hz if hz is None else hz
-        if not (math.isfinite(rate) and 0 < rate <= 1e6):
-            raise HTTPException(422, f"hz must be within (0, 1e6], not {hz}")
-        from server.headless import SampledRun
-
-        result = SampledRun.run(lesson_id, lesson.experiment, name, seconds, rate)
-        filename = f"{lesson_id}-{name}-{seconds:g}s.{format}"
-        headers = {"Content-Disposition": f'attachment; filename="{filename}"'}
-        if format == "csv":
-            return Response(result.to_csv(), media_type="text/csv; charset=utf-8", headers=headers)
-        body = finite_json(result.to_json(), "run")
-        return Response(body, media_type="application/json", headers=headers)
+    app.include_router(downloads_router(settings, catalog))
 
     add_classroom_routes(app, classroom, catalog, hub)
 
@@ -256,38 +223,66 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if entry.lesson is None:
             await refuse("broken_lesson", entry.error or "the lesson file does not load", 4422)
             return
+        client = client_address(
+            websocket.client.host if websocket.client else None,
+            websocket.headers.get("x-forwarded-for"),
+            settings.trusted_proxies,
+        )
         try:
             student = await classroom.context(websocket, entry)
-            session = await hub.open(lesson_id, entry.lesson, student)
+            session = await hub.open(lesson_id, entry.lesson, student, client)
         except ServerFullError as exc:
             await refuse("server_full", f"{exc}; try again in a minute", 1013)
+            return
+        except TooManySessionsError as exc:
+            await refuse("too_many_sessions", str(exc), 1013)
             return
         except Exception as exc:
             log.exception("cannot start lesson %s", lesson_id)
             await refuse("broken_lesson", f"the lesson cannot start: {exc}", 4422)
             return
         sender = asyncio.create_task(pump(session.outbox, websocket.send_text))
+        receiver = asyncio.create_task(_receive_into(websocket, hub, session))
         try:
-            while True:
-                message = await websocket.receive()
-                if message["type"] == "websocket.disconnect":
+            # Wait for the client to leave, the sender to fail, or the client to stop
+            # reading: a socket that has not taken a message for max_send_stall_s, or
+            # an outbox it let overflow, is closed (its memory and CPU go back to the class).
+            while not receiver.done() and not sender.done():
+                await asyncio.wait({receiver, sender}, timeout=1.0,
+                                   return_when=asyncio.FIRST_COMPLETED)  # fmt: skip
+                stalled = session.outbox.stalled_for(asyncio.get_running_loop().time())
+                if session.outbox.overflowed or stalled > settings.max_send_stall_s:
+                    log.warning("closing session %s of %s: the client does not read "
+                                "(%.0f s on one message)", session.id, client, stalled)  # fmt: skip
+                    sender.cancel()
+                    with contextlib.suppress(Exception):
+                        await asyncio.wait_for(
+                            websocket.close(1008, "the page stopped reading; reload it"), 5.0
+                        )
                     break
-                raw = message.get("text")
-                if raw is None:
-                    raw = message.get("bytes") or b""
-                hub.receive(session, raw)
-                if sender.done():
-                    break
-        except WebSocketDisconnect:
-            pass
         finally:
             hub.close(session)
-            sender.cancel()
-            # The sender ends by cancellation or by the socket having gone away.
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await sender
+            for task in (sender, receiver):
+                task.cancel()
+            # The tasks end by cancellation or by the socket having gone away.
+            for task in (sender, receiver):
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await task
 
     return app
+
+
+async def _receive_into(websocket: WebSocket, hub: Hub, session: Any) -> None:
+    """Hand every message of ``websocket`` to the hub until the client leaves."""
+    with contextlib.suppress(WebSocketDisconnect):
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            raw = message.get("text")
+            if raw is None:
+                raw = message.get("bytes") or b""
+            hub.receive(session, raw)
 
 
 def run_server(

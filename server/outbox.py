@@ -6,8 +6,19 @@ Each connection has an :class:`Outbox`: control messages (hello, scene, ack, err
 diverged) are queued in order; frames are *merged*: a newer frame replaces the poses of
 an unsent one and appends its plot samples, so a slow client gets fewer, larger frames
 and never holds up the others (the scheduler never waits for a socket). The queue is
-bounded whatever the client's speed: at most one frame waits, holding at most
-``max_rows`` samples (Settings.max_pending_samples_s of plot time).
+bounded whatever the client's speed or behaviour:
+
+* at most one frame waits, holding at most ``max_rows`` samples
+  (Settings.max_pending_samples_s of plot time);
+* at most one ``scene`` waits: a newer one (another reset) replaces it, and with it the
+  ``diverged`` report and frame of the timeline it ended;
+* at most one ``ack`` per control waits (the newest value is what the page must show);
+* at most ``max_errors`` errors wait; further ones are counted and reported in the
+  next error that is sent ("and N more");
+* anything else (hello, result, hint) at most ``max_control`` messages in all; a client
+  that lets more pile up is not reading, and :attr:`Outbox.overflowed` tells the server
+  to close it. So does :meth:`Outbox.stalled_for`: how long one send has been waiting
+  for the client's TCP window.
 """
 
 from __future__ import annotations
@@ -50,13 +61,18 @@ class Outbox:
     is bounded whatever the client's speed.
     """
 
-    def __init__(self, max_rows: int) -> None:
+    def __init__(self, max_rows: int, max_control: int = 200, max_errors: int = 10) -> None:
         self.max_rows = max(1, max_rows)
+        self.max_control = max(1, max_control)
+        self.max_errors = max(1, max_errors)
         self._control: deque[ServerMessage] = deque()
         self._frame: FrameMessage | None = None
         self._wakeup = asyncio.Event()
         self.frames_merged = 0
+        self.errors_dropped = 0
+        self.overflowed = False
         self.closed = False
+        self._sending_since: float | None = None  # loop time at which a send began
 
     def put(self, message: ServerMessage) -> None:
         """Queue ``message``; a frame merges with an unsent one."""
@@ -73,18 +89,47 @@ class Outbox:
                 message["visible"] = {**self._frame["visible"], **message["visible"]}
             self._frame = message
         else:
-            if message["type"] == "scene":
-                # A new scene means a reset: samples of the old timeline must not be
-                # glued in front of the new one.
-                self._frame = None
-            self._control.append(message)
+            self._put_control(message)
         self._wakeup.set()
+
+    def _put_control(self, message: ServerMessage) -> None:
+        kind = message["type"]
+        if kind == "scene":
+            # A new scene means a reset: samples of the old timeline must not be glued in
+            # front of the new one, and an unsent scene or divergence of it is stale.
+            self._frame = None
+            self._drop(lambda m: m["type"] in ("scene", "diverged"))
+        elif kind == "ack":
+            control = message.get("id")
+            self._drop(lambda m: m["type"] == "ack" and m.get("id") == control)
+        elif kind == "error" and sum(m["type"] == "error" for m in self._control) >= (
+            self.max_errors
+        ):
+            self.errors_dropped += 1
+            return
+        if len(self._control) >= self.max_control:
+            self.overflowed = True  # the client is not reading: the server closes it
+            return
+        self._control.append(message)
+
+    def _drop(self, stale: Callable[[ServerMessage], bool]) -> None:
+        if any(stale(m) for m in self._control):
+            self._control = deque(m for m in self._control if not stale(m))
+
+    def stalled_for(self, now: float) -> float:
+        """[s] how long the send in progress has waited (0 when none is)."""
+        return 0.0 if self._sending_since is None else now - self._sending_since
 
     async def get(self) -> ServerMessage:
         """The next message to send: queued control messages first, then the frame."""
         while True:
             if self._control:
-                return self._control.popleft()
+                message = self._control.popleft()
+                if message["type"] == "error" and self.errors_dropped:
+                    message = message.copy()
+                    message["message"] += f" (and {self.errors_dropped} more errors like it)"
+                    self.errors_dropped = 0
+                return message
             if self._frame is not None:
                 frame, self._frame = self._frame, None
                 return frame
@@ -103,6 +148,7 @@ async def pump(outbox: Outbox, send_text: Callable[[str], Awaitable[object]]) ->
 
     A message that fails the finite check is logged and skipped, never sent.
     """
+    loop = asyncio.get_running_loop()
     while not outbox.closed:
         message = await outbox.get()
         try:
@@ -110,4 +156,8 @@ async def pump(outbox: Outbox, send_text: Callable[[str], Awaitable[object]]) ->
         except ValueError:
             log.error("not sending a %s with a non-finite number", message["type"])
             continue
-        await send_text(data.decode())
+        outbox._sending_since = loop.time()
+        try:
+            await send_text(data.decode())
+        finally:
+            outbox._sending_since = None

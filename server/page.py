@@ -182,6 +182,36 @@ class Page:
             return plain_value(self.sims[run].get(control.path))
         return None
 
+    def divergence_advice(
+        self, run: str, culprits: Sequence[str], lesson_values: Mapping[str, Any]
+    ) -> str | None:
+        """*worker* What to change after ``run`` stopped, in this lesson's own controls:
+        those bound to a ``culprits`` path (the simulation's suspects, most likely first),
+        the ones moved away from ``lesson_values`` first. None when no suspect is known.
+        No direction is given: a control is brought back towards its lesson value."""
+        if not culprits:
+            return None
+        rank = {path: i for i, path in enumerate(culprits)}
+        offered = [
+            c for c in self.controls.values()
+            if c.path in rank and run in self.control_runs(c)
+        ]  # fmt: skip
+        if not offered:
+            names = ", ".join(culprits[:3])
+            return (
+                f"Press reset. No control of this lesson sets {names}: if the run stops "
+                "again, the lesson file's values need changing (tell your instructor)."
+            )
+        now = {c.id: self.control_value(c) for c in offered}
+        moved = [c for c in offered if now[c.id] != lesson_values.get(c.id)]
+        ranked = sorted(offered, key=lambda c: (c not in moved, rank[c.path]))
+        named = [
+            f"{c.label} ({_shown(now[c.id])} now, {_shown(lesson_values.get(c.id))} in the "
+            "lesson)" if c in moved else c.label
+            for c in ranked[:3]
+        ]  # fmt: skip
+        return f"Bring {' or '.join(named)} back towards the lesson's value, then press reset."
+
     # -- messages ----------------------------------------------------------------------
     def hello(
         self,
@@ -238,6 +268,15 @@ class Page:
         return SceneMessage(
             type="scene", commands=scene.scene_commands(bodies), trails=scene.trails(bodies)
         )
+
+
+def _shown(value: Any) -> str:
+    """A control's value in a sentence: 35 rather than 35.0, on/off for a toggle."""
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
 
 
 def _dump(model: BaseModel) -> dict[str, Any]:

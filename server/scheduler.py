@@ -14,11 +14,18 @@ Threading model (why it looks like this)
   With ``sim_threads > 0`` a session is pinned to one single-thread executor, so its
   commands, steps and frames stay serialised without locks either way, and a control
   change always lands *between* two ``sim.step`` calls.
-* A valid client message is answered at once, not at the next tick: the command is
-  applied, a playing session is stepped up to now, and an ack plus a frame go out.
+* A valid client message is applied at the next tick, never answered with a frame of
+  its own: a flood of valid messages costs only their parsing, and the commands of one
+  tick are merged (the last value of each control, one reset). The click-to-visible
+  latency is at most one frame period.
 * If the stepping a tick asks for exceeds the worker's time budget (``tick_budget``),
-  every session on that worker is slowed by the same factor, so frames keep coming at
-  ``frame_hz`` and the simulation runs slower than real time instead of stuttering.
+  the budget is shared *fairly* (max-min): a session that asks for less than an equal
+  share gets all it asks for, and only the most expensive sessions slow down, each to
+  the same share; frames keep coming at ``frame_hz`` and an expensive session runs
+  slower than real time instead of slowing its neighbours.
+* One client address may hold ``max_sessions_per_client`` sessions and send
+  ``max_client_messages_per_second`` messages over all of them; a session may reset
+  ``max_resets_per_second`` times a second (each rebuilds its scene).
 * The results are handed back to the event loop and queued in each session's
   :class:`~server.outbox.Outbox`, which merges frames a slow client has not taken yet,
   so no socket ever holds up a tick.
@@ -43,7 +50,7 @@ from server.exercise import Exercise, OpenedHint, StudentContext
 from server.grading import TruthCache, apply_variant
 from server.outbox import Outbox
 from server.page import Page
-from server.protocol import ErrorMessage, ServerMessage
+from server.protocol import ErrorMessage, ProtocolError, RateLimiter, ServerMessage
 from server.session import Session
 from server.settings import Settings
 
@@ -80,6 +87,10 @@ class ServerFullError(RuntimeError):
     """Settings.max_sessions sessions are open."""
 
 
+class TooManySessionsError(RuntimeError):
+    """One client address already has Settings.max_sessions_per_client sessions."""
+
+
 class Hub:
     """Owns every session of the server and the one scheduler that steps them."""
 
@@ -100,9 +111,9 @@ class Hub:
         self._task: asyncio.Task[None] | None = None
         self.ticks = 0
         self.last_tick_s = 0.0  # wall time the last tick took [s]
-        self.recent_scale: deque[float] = deque(maxlen=600)  # share of real time granted
+        self.recent_scale: deque[float] = deque(maxlen=600)  # least share granted per tick
         self.recent_ticks_s: deque[float] = deque(maxlen=600)  # busy ticks only
-        self._scale: dict[int, float] = {}  # id(worker) -> share granted in its last tick
+        self._client_limits: dict[str, RateLimiter] = {}  # client address -> its messages
         # Predict truths: headless runs, one at a time, beside the live sessions.
         self.truths = TruthCache()
         self.grading_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="adaptlab-grade")
@@ -148,13 +159,24 @@ class Hub:
         self.grading_pool.shutdown(wait=False, cancel_futures=True)
 
     async def open(
-        self, lesson_id: str, lesson: Lesson, student: StudentContext | None = None
+        self,
+        lesson_id: str,
+        lesson: Lesson,
+        student: StudentContext | None = None,
+        client: str = "",
     ) -> Session:
-        """Create a session for ``lesson``: builds its runs on a worker (with the
-        student's variant), queues hello, scene and a first frame. Raises ServerFullError,
-        or what building the runs raises."""
+        """Create a session for ``lesson`` for ``client`` (its address): builds its runs on
+        a worker (with the student's variant), queues hello, scene and a first frame.
+        Raises ServerFullError, TooManySessionsError, or what building the runs raises."""
         if len(self.sessions) >= self.settings.max_sessions:
             raise ServerFullError(f"the server has {len(self.sessions)} sessions, its limit")
+        per_client = self.settings.max_sessions_per_client
+        mine = sum(s.client == client for s in self.sessions.values())
+        if per_client and mine >= per_client:
+            raise TooManySessionsError(
+                f"this computer already has {mine} lessons open, the limit "
+                f"(ADAPTLAB_MAX_SESSIONS_PER_CLIENT); close one to open another"
+            )
         if self._loop is None:
             self.start()
         worker = self.workers[next(self._next_worker)]
@@ -191,7 +213,8 @@ class Hub:
             return session, [session.hello(), session.scene(), session.frame(None, 0)]
 
         session, first = await asyncio.wrap_future(worker.submit(create))
-        session.outbox = Outbox(session.max_rows)
+        session.client = client
+        session.outbox = Outbox(session.max_rows, max_control=self.settings.max_queued_messages)
         for message in first:
             session.outbox.put(message)
         self.sessions[session.id] = session
@@ -203,18 +226,31 @@ class Hub:
         session.outbox.close()
         session.pending.clear()
         self.sessions.pop(session.id, None)
+        if not any(s.client == session.client for s in self.sessions.values()):
+            self._client_limits.pop(session.client, None)
 
     # -- messages ---------------------------------------------------------------------------
     def receive(self, session: Session, raw: str | bytes) -> None:
-        """A client message (event loop): error now, or queue it for the worker."""
-        error = session.receive(raw, time.monotonic())
+        """A client message (event loop): an error now, or a command for the next tick."""
+        now = time.monotonic()
+        limiter = self._client_limits.get(session.client)
+        if limiter is None:
+            limiter = RateLimiter(self.settings.max_client_messages_per_second)
+            self._client_limits[session.client] = limiter
+        if not limiter.allow(now):
+            if limiter.should_report(now):
+                limit = self.settings.max_client_messages_per_second
+                session.outbox.put(
+                    ProtocolError(
+                        "rate_limited",
+                        f"more than {limit} messages per second from this computer; "
+                        "some were dropped",
+                    ).to_message()
+                )
+            return
+        error = session.receive(raw, now)
         if error is not None:
             session.outbox.put(error)
-        if session.pending:
-            # Answer at once instead of at the next tick: a playing session is stepped up
-            # to now (real time is kept) and its frame, the first to show the change,
-            # leaves right after the ack. This halves the click-to-visible latency.
-            self._submit(session.worker, [session], tick=session.state == "playing", single=True)
 
     def _deliver(self, results: list[tuple[Session, list[ServerMessage]]]) -> None:
         for session, messages in results:
@@ -228,33 +264,28 @@ class Hub:
             for message in messages:
                 session.outbox.put(message)
 
-    def _submit(
-        self, worker: Executor, batch: list[Session], *, tick: bool, single: bool = False
-    ) -> Future[None]:
+    def _submit(self, worker: Executor, batch: list[Session]) -> Future[None]:
         loop = self._loop
         assert loop is not None, "Hub.start() was not called"
         budget = self.settings.tick_budget / self.settings.frame_hz
 
         def job() -> None:
             now = time.monotonic()
-            scale = self._scale.get(id(worker), 1.0)
-            if tick and not single:
-                # Share the worker's time budget equally: every session slows by the same
-                # factor rather than the last ones in the batch starving.
-                demand = sum(
-                    s.speed / self.settings.frame_hz / s.dt * s.cost_per_step
+            scales = fair_shares(
+                {
+                    s.id: s.speed / self.settings.frame_hz / s.dt * s.cost_per_step
                     for s in batch
                     if s.state == "playing"
-                )
-                scale = budget / demand if demand > budget else 1.0
-                self._scale[id(worker)] = scale
-                self.recent_scale.append(scale)
+                },
+                budget,
+            )
+            self.recent_scale.append(min(scales.values(), default=1.0))
             results = []
             for session in batch:
                 if session.closed:
                     continue
                 try:
-                    messages = session.service(now, tick=tick, scale=scale)
+                    messages = session.service(now, tick=True, scale=scales.get(session.id, 1.0))
                 except Exception as exc:  # a bug in one run must not stop the class
                     log.exception("session %s failed", session.id)
                     session.state = "paused"
@@ -282,7 +313,7 @@ class Hub:
         for session in self.sessions.values():
             batches.setdefault(id(session.worker), []).append(session)
         futures = [
-            asyncio.wrap_future(self._submit(batch[0].worker, batch, tick=True))
+            asyncio.wrap_future(self._submit(batch[0].worker, batch))
             for batch in batches.values()
         ]
         if futures:
@@ -322,6 +353,28 @@ class Hub:
             "realtime_share_min": min(self.recent_scale, default=1.0),
             "frame_hz": self.settings.frame_hz,
         }
+
+
+def fair_shares(demands: Mapping[str, float], budget: float) -> dict[str, float]:
+    """Max-min fair share of ``budget`` [s of worker time per tick] among sessions that
+    ask for ``demands[id]`` [s]: the share of its demand each session gets (0 < x <= 1).
+
+    Water-filling: the level L with sum(min(d, L)) = budget; a session asking for at
+    most L gets everything (scale 1), a costlier one gets L (scale L / d). So the
+    cheap sessions of a class keep real time while the expensive ones slow themselves.
+    """
+    total = sum(demands.values())
+    if total <= budget:
+        return {key: 1.0 for key in demands}
+    level, left, remaining = 0.0, budget, len(demands)
+    for demand in sorted(demands.values()):
+        if demand * remaining <= left:
+            left -= demand
+            remaining -= 1
+        else:
+            level = left / remaining
+            break
+    return {key: 1.0 if d <= level else level / d for key, d in demands.items()}
 
 
 def _quantile(values: Iterable[float], q: float) -> float:

@@ -120,3 +120,22 @@ def origin_allowed(origin: str | None, host: str | None, allowed: Iterable[str] 
     if host is not None and claimed == _host_port(host):
         return True
     return any(claimed == _host_port(entry) for entry in allowed)
+
+
+def client_address(peer: str | None, forwarded_for: str | None, trusted: Iterable[str]) -> str:
+    """Who a connection is for the per-client limits (server/scheduler.py).
+
+    The peer address, unless the peer is one of the ``trusted`` proxies
+    (``ADAPTLAB_TRUSTED_PROXIES``): then the right-most address of ``X-Forwarded-For``
+    that is not itself a trusted proxy (the left part of that header is whatever the
+    client wrote, so it is never believed).
+    """
+    trusted = set(trusted)
+    address = peer or "unknown"
+    if address not in trusted or not forwarded_for:
+        return address
+    hops = [hop.strip() for hop in forwarded_for.split(",") if hop.strip()]
+    for hop in reversed(hops[-20:]):
+        if hop not in trusted:
+            return hop[:64]
+    return address

@@ -111,6 +111,10 @@ class Session:
         self.worker = worker
         self.outbox = Outbox(0)  # Hub.open gives it the real one once hello is built
         self.limiter = RateLimiter(settings.max_messages_per_second)
+        # A reset rebuilds the scene: its own, lower rate (e.g. 2/s: limit 2 per 1 s).
+        resets = max(1, round(settings.max_resets_per_second))
+        self.reset_limiter = RateLimiter(resets, resets / settings.max_resets_per_second)
+        self.client = ""  # the client address (Hub.open), for the per-client limits
         self.closed = False
 
         first = next(iter(self.sims.values()))
@@ -139,6 +143,11 @@ class Session:
         self._sent_poses: dict[str, np.ndarray] = {}
         self._sent_visible: dict[str, np.ndarray] = {}
         self.max_rows = max(1, int(settings.max_pending_samples_s * settings.plot_hz))
+        # The controls as the lesson (and the student's variant) set them: a divergence's
+        # advice names the ones moved away from here first.
+        self.lesson_values = {
+            cid: self.page.control_value(c) for cid, c in self.page.controls.items()
+        }
         # The lesson's tasks (server/exercise.py): built on the page, graded here.
         self.exercise = exercise(self.page) if exercise is not None else None
         self.deferred: list[_Command] = []  # answers waiting for a predict's truth
@@ -183,6 +192,14 @@ class Session:
                 min_speed=self.settings.min_speed,
                 max_speed=self.settings.max_speed,
             )
+            if isinstance(message, Reset) and not self.reset_limiter.allow(now):
+                raise ProtocolError(
+                    "rate_limited",
+                    f"at most {self.settings.max_resets_per_second:g} resets per second; "
+                    "this one was dropped",
+                )
+            if len(self.pending) >= 4 * self.settings.max_messages_per_second:
+                raise ProtocolError("rate_limited", "too many commands waiting; dropped")
             self.pending.append(self._command(message))
         except ProtocolError as exc:
             return exc.to_message()
@@ -221,13 +238,17 @@ class Session:
         afford this tick (0 < scale <= 1).
         """
         out: list[ServerMessage] = []
-        changed = False
+        # A paused session sends a frame only when what a frame shows changed (state,
+        # speed, a reset): a control change or a task request alone changes neither the
+        # poses nor the samples, and its ack or result says all there is to say.
+        changed = any(c.kind in ("play", "pause", "speed", "reset") for c in self.pending)
         if self.deferred:  # answers whose truth was being computed: try again
             self.pending.extendleft(reversed(self.deferred))
             self.deferred = []
-        while self.pending:
-            changed = True
-            self._apply(self.pending.popleft(), now, out)
+        commands = merged(list(self.pending))
+        self.pending.clear()
+        for command in commands:
+            self._apply(command, now, out)
         if tick and self.state == "playing":
             out.extend(self._advance(now, scale))
         elif changed:
@@ -358,12 +379,14 @@ class Session:
             return DivergedMessage(
                 type="diverged", run=run, t=t, message=NON_FINITE_MESSAGE, advice=NON_FINITE_ADVICE
             )
+        sim = self.sims[run]
+        advice = self.page.divergence_advice(run, sim.culprits(), self.lesson_values)
         return DivergedMessage(
             type="diverged",
             run=run,
             t=float(why.t) if math.isfinite(why.t) else t,
             message=str(why.message),
-            advice=str(why.advice),
+            advice=advice if advice is not None else str(why.advice),
         )
 
     def frame(self, blocks: Mapping[str, np.ndarray] | None, k: int) -> FrameMessage:
@@ -427,6 +450,34 @@ class Session:
             visible=visible,
             samples=samples,
         )
+
+
+def merged(commands: list[_Command]) -> list[_Command]:
+    """The commands of one tick, merged: what the student meant, at a bounded cost.
+
+    Task requests made before the last reset apply to the run they were made on, so they
+    come first; then that one reset (parameters survive a reset, so a change made just
+    before it may as well come after); then the last value of each control, the last
+    speed and the last play/pause; then the task requests made after the reset.
+    """
+    last_reset = max((i for i, c in enumerate(commands) if c.kind == "reset"), default=-1)
+    tasks = [c for c in commands if c.kind in ("check", "hint", "answer")]
+    before = [c for c in tasks if commands.index(c) < last_reset]
+    after = [c for c in tasks if commands.index(c) > last_reset]
+    controls: dict[str, _Command] = {}
+    speed = playback = None
+    for command in commands:
+        if command.kind == "set":
+            assert command.control is not None
+            controls.pop(command.control.id, None)  # keep the order of the last changes
+            controls[command.control.id] = command
+        elif command.kind == "speed":
+            speed = command
+        elif command.kind in ("play", "pause"):
+            playback = command
+    reset = [commands[last_reset]] if last_reset >= 0 else []
+    rest = [c for c in (speed, playback) if c is not None]
+    return before + reset + list(controls.values()) + rest + after
 
 
 def finite_prefix(block: np.ndarray) -> int:

@@ -68,6 +68,44 @@ class Settings(BaseSettings):
     )
 
     max_sessions: int = Field(200, ge=1, le=10_000, description="Concurrent websocket sessions.")
+    max_sessions_per_client: int = Field(
+        6,
+        ge=0,
+        le=10_000,
+        description="Sessions one client address may have open at once (0: no limit). A "
+        "classroom behind one NAT address needs 0 or a class-sized number.",
+    )
+    max_client_messages_per_second: int = Field(
+        200,
+        ge=1,
+        le=100_000,
+        description="Messages per second one client address may send over all its sessions.",
+    )
+    max_resets_per_second: float = Field(
+        2.0,
+        gt=0,
+        le=50,
+        description="Resets per second one session may ask for (a reset rebuilds the scene).",
+    )
+    max_send_stall_s: float = Field(
+        20.0,
+        ge=1,
+        le=600,
+        description="A client whose socket has not taken one message for this long [s] "
+        "does not read: it is closed.",
+    )
+    max_queued_messages: int = Field(
+        200,
+        ge=10,
+        le=100_000,
+        description="Messages other than frames, scenes, acks and errors (which are merged "
+        "or capped) one client may leave unread before it is closed.",
+    )
+    trusted_proxies: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="Comma-separated addresses of reverse proxies whose X-Forwarded-For "
+        "names the real client; without one, the peer address is the client.",
+    )
     max_message_bytes: int = Field(4096, description="Largest accepted client message [bytes].")
     max_messages_per_second: int = Field(50, description="Client messages per session per second.")
     max_pending_samples_s: float = Field(
@@ -96,6 +134,41 @@ class Settings(BaseSettings):
     )
 
     max_run_duration_s: float = Field(120.0, description="Longest headless run [s].")
+    download_max_rows: int = Field(
+        200_000,
+        ge=1,
+        le=10_000_000,
+        description="Most rows (duration x sample rate, at most one per step) one download "
+        "may hold; beyond, 413 saying how to ask for less.",
+    )
+    download_running: int = Field(
+        1,
+        ge=1,
+        le=16,
+        description="Downloads run at once per server process, each in its own worker "
+        "process at nice 10 (out of the live sessions' share).",
+    )
+    download_waiting: int = Field(
+        2,
+        ge=0,
+        le=100,
+        description="Downloads that may wait for a running one (per process); beyond, 429 "
+        "with Retry-After.",
+    )
+    download_time_limit_s: float = Field(
+        60.0,
+        gt=0,
+        le=3600,
+        description="Wall time one download's run (and each later piece of its text) may "
+        "take in its worker; beyond, 503 and the worker is replaced.",
+    )
+    download_stream_limit_s: float = Field(
+        600.0,
+        ge=1,
+        le=86400,
+        description="Wall time a download's response may take to send; a client still "
+        "reading after this is cut off.",
+    )
     run_sample_hz: float = Field(1000.0, description="Default sample rate of a download [Hz].")
 
     autostart_scheduler: bool = Field(
@@ -143,8 +216,24 @@ class Settings(BaseSettings):
     instructor_token: str | None = Field(
         None,
         min_length=16,
-        description="Token of the instructor's endpoints (the gradebook); default: a new "
-        "random one at every start, printed with the instructor's URL.",
+        description="Token of the instructor's endpoints (the gradebook) and of the studio "
+        "(adaptlab studio); default: a new random one at every start, printed with the "
+        "instructor's URL.",
+    )
+    studio_token_failures_per_minute: int = Field(
+        10,
+        ge=1,
+        le=1000,
+        description="Wrong instructor tokens the studio accepts per minute (the URL and every "
+        "client's token field together); beyond, every unlock is refused until the minute is "
+        "over. Requests made by another site's page are not counted.",
+    )
+    studio_max_file_name_chars: int = Field(
+        100,
+        ge=8,
+        le=255,
+        description="Longest file name 'Save lesson' accepts (a bare *.yaml name, written "
+        "inside the lessons directory).",
     )
 
     @field_validator("host")
@@ -158,6 +247,23 @@ class Settings(BaseSettings):
             ipaddress.ip_address(value)
         except ValueError as exc:
             raise ValueError(f"host must be an IP address or 'localhost', not {value!r}") from exc
+        return value
+
+    @field_validator("trusted_proxies", mode="before")
+    @classmethod
+    def _proxies(cls, value: object) -> object:
+        if isinstance(value, str):
+            value = [part.strip() for part in value.split(",") if part.strip()]
+        return value
+
+    @field_validator("trusted_proxies")
+    @classmethod
+    def _proxies_are_addresses(cls, value: list[str]) -> list[str]:
+        for entry in value:
+            try:
+                ipaddress.ip_address(entry)
+            except ValueError as exc:
+                raise ValueError(f"trusted_proxies: {entry!r} is not an IP address") from exc
         return value
 
     @field_validator("allowed_origins", mode="before")

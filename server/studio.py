@@ -68,8 +68,6 @@ PLOT_WINDOW_S = 10.0
 TOKEN_FAILURE_WINDOW_S = 60.0
 """Wrong tokens are counted over this window (``studio_token_failures_per_minute``)."""
 
-DEFAULT_TOKEN_FAILURES_PER_MINUTE = 10
-DEFAULT_MAX_FILE_NAME_CHARS = 100
 
 _REMEMBERED_ORIGINS = 256
 """Refused origins logged once each; beyond this many, new ones are no longer logged
@@ -345,7 +343,7 @@ def _websockets_serve_through(gate: _Gate) -> Iterator[list[bool]]:
 # -- saving -------------------------------------------------------------------------------
 
 
-def lesson_file_name_problem(name: str, max_chars: int = DEFAULT_MAX_FILE_NAME_CHARS) -> str | None:
+def lesson_file_name_problem(name: str, max_chars: int) -> str | None:
     """None if ``name`` is a plain lesson file name (``my_lesson.yaml``), else why not."""
     if not name:
         return "Give a file name, e.g. my_lesson.yaml."
@@ -411,8 +409,7 @@ class Studio:
         self.lesson_path = Path(lesson_path)
         self.lessons_dir = Path(lessons_dir if lessons_dir is not None
                                 else self.lesson_path.parent).resolve()  # fmt: skip
-        self.max_file_name_chars = int(getattr(settings, "studio_max_file_name_chars",
-                                               DEFAULT_MAX_FILE_NAME_CHARS))  # fmt: skip
+        self.max_file_name_chars = settings.studio_max_file_name_chars
         self.lesson = load_lesson(self.lesson_path)
         self.raw = yaml.safe_load(self.lesson_path.read_text(encoding="utf-8"))
         # Save the experiment in full (defaults spelled out) so that a changed key inside
@@ -426,12 +423,11 @@ class Studio:
         self._lock = threading.Lock()
         self._stop = threading.Event()
 
-        configured = getattr(settings, "instructor_token", None)
+        configured = settings.instructor_token
         self.token_from_settings = bool(configured)
         self.token: str = configured or secrets.token_urlsafe(24)
         self._gate = _Gate(self.token, host, allow_remote,
-                           getattr(settings, "studio_token_failures_per_minute",
-                                   DEFAULT_TOKEN_FAILURES_PER_MINUTE))  # fmt: skip
+                           settings.studio_token_failures_per_minute)
         self._clients_lock = threading.Lock()
         self._locked: dict[int, _LockPanel] = {}
         self._panels: dict[int, _Panel] = {}

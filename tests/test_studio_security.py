@@ -309,7 +309,7 @@ def test_save_refuses_names_that_leave_the_directory(tmp_path, name):
         st.stop()
     assert message.startswith("**Not saved:**"), message
     assert list(tmp_path.rglob("*.yaml")) == [] and list(lessons.iterdir()) == []
-    assert lesson_file_name_problem(name) is not None
+    assert lesson_file_name_problem(name, 100) is not None
 
 
 def test_save_does_not_overwrite_without_the_checkbox(studio, tmp_path):

@@ -441,7 +441,7 @@ def test_bad_value_and_divergence_are_explained_on_the_page(
     watched: Watched, base_url: str
 ) -> None:
     """An out-of-range number is refused next to its control and nothing else changes;
-    an unstable learning rate pauses the run with a banner saying what to lower; reset
+    an unstable learning rate pauses the run with a banner naming the control to bring back; reset
     recovers. The lesson's number input for E allows up to 1e6 (see the lesson file)."""
     page = watched.page
     _open_lesson(watched, base_url, "p000_jump_nodes")
@@ -473,7 +473,10 @@ def test_bad_value_and_divergence_are_explained_on_the_page(
     banner = page.locator("[data-testid=diverged-banner]")
     banner.wait_for(state="visible")
     text = banner.inner_text()
-    assert "lower" in text.lower(), f"the banner should say what to lower: {text!r}"
+    # It names the lesson's own control that was moved, with its value and the lesson's.
+    assert "Bring Learning rate E" in text and "1e+06 now, 35 in the lesson" in text, (
+        f"the banner should say which control to bring back: {text!r}"
+    )
     page.wait_for_function("() => window.adaptlab.lastFrame.state === 'paused'")
 
     box.fill("35")

@@ -155,9 +155,11 @@ def test_a_control_the_goal_names_must_hold_since_the_reset(client, connect):
     socket.send({"type": "speed", "value": 10})
     socket.send({"type": "set", "id": "learning_rate_e", "value": 1})
     socket.send({"type": "play"})
-    socket.recv_until("frame")
+    while socket.recv_until("frame")["t"] < 0.1:  # changes from now on are mid-run
+        pass
     socket.send({"type": "set", "id": "jump_nodes", "value": 2})
-    socket.recv_until("ack")
+    while socket.recv_until("ack")["id"] != "jump_nodes":
+        pass
     socket.send({"type": "set", "id": "jump_nodes", "value": 3})
     result = next(
         m for m in iter(lambda: socket.recv_until("result", timeout=20), None)

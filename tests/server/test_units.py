@@ -256,3 +256,81 @@ def test_a_new_scene_drops_the_frame_of_the_old_timeline() -> None:
     scene, frame = asyncio.run(scenario())
     assert scene["type"] == "scene"
     assert frame["samples"]["t"].tolist() == [0.0]
+
+
+def test_fair_shares_keep_cheap_sessions_whole_and_slow_the_costly_first():
+    from server.scheduler import fair_shares
+
+    assert fair_shares({"a": 1.0, "b": 2.0}, 10.0) == {"a": 1.0, "b": 1.0}
+    shares = fair_shares({"cheap": 1.0, "also": 1.0, "costly": 10.0}, 6.0)
+    assert shares["cheap"] == shares["also"] == 1.0
+    assert abs(shares["costly"] * 10.0 - 4.0) < 1e-12  # what is left of the budget
+    equal = fair_shares({"a": 4.0, "b": 4.0}, 4.0)
+    assert equal == {"a": 0.5, "b": 0.5}
+
+
+def test_the_commands_of_one_tick_are_merged():
+    from types import SimpleNamespace
+
+    from server.session import _Command, merged
+
+    kv, ki = SimpleNamespace(id="kv"), SimpleNamespace(id="ki")
+    commands = [
+        _Command("set", 1, kv), _Command("check", "early"), _Command("reset"),
+        _Command("set", 2, ki), _Command("set", 3, kv), _Command("reset"),
+        _Command("speed", 2.0), _Command("pause"), _Command("play"), _Command("hint", "late"),
+    ]  # fmt: skip
+    out = merged(commands)
+    assert [(c.kind, c.value) for c in out] == [
+        ("check", "early"), ("reset", None), ("set", 2), ("set", 3), ("speed", 2.0),
+        ("play", None), ("hint", "late"),
+    ]  # fmt: skip
+
+
+def test_an_outbox_holds_one_scene_one_ack_per_control_and_few_errors():
+    import asyncio
+
+    from server.outbox import Outbox
+
+    async def scenario():
+        box = Outbox(10, max_control=50, max_errors=3)
+        for i in range(1000):  # a client that resets and sets without reading
+            box.put({"type": "scene", "commands": [], "trails": []})
+            box.put({"type": "diverged", "run": "a", "t": 1.0, "message": "", "advice": ""})
+            box.put({"type": "ack", "id": "kv", "value": i, "t": 0.0})
+            box.put({"type": "ack", "id": "ki", "value": i, "t": 0.0})
+            box.put({"type": "error", "code": "rate_limited", "message": "slow", "where": "x"})
+        queued = [await box.get() for _ in range(len(box._control))]
+        assert [m["type"] for m in queued].count("scene") == 1
+        acks = [m for m in queued if m["type"] == "ack"]
+        assert sorted((a["id"], a["value"]) for a in acks) == [("ki", 999), ("kv", 999)]
+        errors = [m for m in queued if m["type"] == "error"]
+        assert len(errors) == 3 and "and 997 more errors like it" in errors[0]["message"]
+        assert not box.overflowed
+        for _ in range(60):  # results the page never takes
+            box.put({"type": "hint", "task": "t", "index": 0, "text": "", "left": 0,
+                     "available": 0})  # fmt: skip
+        assert box.overflowed
+
+    asyncio.run(scenario())
+
+
+def test_divergence_advice_names_only_the_lessons_controls():
+    from server.lesson import load_lesson
+    from server.page import Page
+    from server.simulations import build_simulations
+    from tests.conftest import LESSONS
+
+    lesson = load_lesson(LESSONS / "p000_jump_nodes.yaml")
+    sims = build_simulations(lesson.experiment, lesson.runs)
+    page = Page("p000_jump_nodes", lesson, sims)
+    start = {cid: page.control_value(c) for cid, c in page.controls.items()}
+    sims["augmented_nn"].set("controller.E", 1e6)
+    advice = page.divergence_advice(
+        "augmented_nn", ["controller.E", "controller.S", "controller.Kv"], start
+    )
+    assert advice.startswith("Bring Learning rate E of the jump layer (1e+06 now, 35 in")
+    assert "Kv" not in advice  # not a control of this lesson
+    unknown = page.divergence_advice("augmented_nn", ["controller.Kv"], start)
+    assert "No control of this lesson sets controller.Kv" in unknown
+    assert page.divergence_advice("augmented_nn", [], start) is None

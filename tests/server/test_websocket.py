@@ -253,7 +253,9 @@ def test_a_huge_learning_rate_diverges_and_nothing_non_finite_is_sent(make_clien
     diverged = socket.recv_until("diverged", timeout=10.0)
     assert diverged["run"] in ("augmented_nn", "standard_nn")
     assert 0 < diverged["t"] < 20
-    assert "learning rate" in diverged["advice"].lower() or "lower" in diverged["advice"].lower()
+    # The advice names this lesson's own controls, the moved ones with their values.
+    assert diverged["advice"].startswith("Bring Learning rate")
+    assert "(10000 now," in diverged["advice"] and "in the lesson)" in diverged["advice"]
     assert diverged["message"]
     # Paused; play is refused until a reset.
     frame = socket.recv_until("frame")
