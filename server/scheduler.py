@@ -14,10 +14,11 @@ Threading model (why it looks like this)
   With ``sim_threads > 0`` a session is pinned to one single-thread executor, so its
   commands, steps and frames stay serialised without locks either way, and a control
   change always lands *between* two ``sim.step`` calls.
-* A valid client message is applied at the next tick, never answered with a frame of
-  its own: a flood of valid messages costs only their parsing, and the commands of one
-  tick are merged (the last value of each control, one reset). The click-to-visible
-  latency is at most one frame period.
+* A valid client message is answered at once (a playing session is stepped up to now,
+  and the ack and a frame go out), but at most once per frame period per session; the
+  others wait for the next tick, where the commands are merged (the last value of each
+  control, one reset). A flood of valid messages thus costs its parsing and at most one
+  extra frame per period.
 * If the stepping a tick asks for exceeds the worker's time budget (``tick_budget``),
   the budget is shared *fairly* (max-min): a session that asks for less than an equal
   share gets all it asks for, and only the most expensive sessions slow down, each to
@@ -251,6 +252,12 @@ class Hub:
         error = session.receive(raw, now)
         if error is not None:
             session.outbox.put(error)
+        if session.pending and now - session.prompted_at >= 1.0 / self.settings.frame_hz:
+            # Answer at once instead of at the next tick (it halves the click-to-visible
+            # latency), but at most once per frame period: a flood then costs at most one
+            # extra frame per period, and the rest waits for the tick, merged.
+            session.prompted_at = now
+            self._submit(session.worker, [session], prompt=True)
 
     def _deliver(self, results: list[tuple[Session, list[ServerMessage]]]) -> None:
         for session, messages in results:
@@ -264,22 +271,31 @@ class Hub:
             for message in messages:
                 session.outbox.put(message)
 
-    def _submit(self, worker: Executor, batch: list[Session]) -> Future[None]:
+    def _submit(
+        self, worker: Executor, batch: list[Session], *, prompt: bool = False
+    ) -> Future[None]:
+        """Service ``batch`` on ``worker``: a tick (shares computed afresh), or with
+        ``prompt`` one session's early answer at the share it was granted last."""
         loop = self._loop
         assert loop is not None, "Hub.start() was not called"
         budget = self.settings.tick_budget / self.settings.frame_hz
 
         def job() -> None:
             now = time.monotonic()
-            scales = fair_shares(
-                {
-                    s.id: s.speed / self.settings.frame_hz / s.dt * s.cost_per_step
-                    for s in batch
-                    if s.state == "playing"
-                },
-                budget,
-            )
-            self.recent_scale.append(min(scales.values(), default=1.0))
+            if prompt:
+                scales = {s.id: s.scale for s in batch}
+            else:
+                scales = fair_shares(
+                    {
+                        s.id: s.speed / self.settings.frame_hz / s.dt * s.cost_per_step
+                        for s in batch
+                        if s.state == "playing"
+                    },
+                    budget,
+                )
+                self.recent_scale.append(min(scales.values(), default=1.0))
+                for s in batch:
+                    s.scale = scales.get(s.id, 1.0)
             results = []
             for session in batch:
                 if session.closed:
@@ -313,8 +329,7 @@ class Hub:
         for session in self.sessions.values():
             batches.setdefault(id(session.worker), []).append(session)
         futures = [
-            asyncio.wrap_future(self._submit(batch[0].worker, batch))
-            for batch in batches.values()
+            asyncio.wrap_future(self._submit(batch[0].worker, batch)) for batch in batches.values()
         ]
         if futures:
             await asyncio.gather(*futures)

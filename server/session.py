@@ -115,6 +115,8 @@ class Session:
         resets = max(1, round(settings.max_resets_per_second))
         self.reset_limiter = RateLimiter(resets, resets / settings.max_resets_per_second)
         self.client = ""  # the client address (Hub.open), for the per-client limits
+        self.prompted_at = -math.inf  # [s] monotonic: when a message was last answered early
+        self.scale = 1.0  # the share of real time the last tick granted
         self.closed = False
 
         first = next(iter(self.sims.values()))
