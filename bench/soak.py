@@ -34,7 +34,14 @@ import orjson
 import websockets
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from load import REPO, free_port, rss_mib, student_address, wait_until_up  # noqa: E402
+from load import _FRAME_T as FRAME_T  # noqa: E402
+from load import (
+    REPO,
+    free_port,
+    rss_mib,
+    student_address,
+    wait_until_up,
+)
 
 
 class Student:
@@ -42,8 +49,8 @@ class Student:
 
     def __init__(self) -> None:
         self.frames = 0
-        self.sim_t = 0.0
-        self.resets = 0
+        self.sim_t = 0.0  # simulated time of the last frame [s]
+        self.advanced = 0.0  # simulated seconds played, summed over resets [s]
         self.dropped: str | None = None
 
     async def run(self, url: str, index: int, control: dict, until: float) -> None:
@@ -62,7 +69,6 @@ class Student:
                         await ws.send(orjson.dumps(
                             {"type": "set", "id": control["id"], "value": value}).decode())
                         if time.monotonic() > next_reset:
-                            self.resets += 1
                             await ws.send('{"type": "reset"}')
                             next_reset = time.monotonic() + rng.uniform(20, 40)  # fmt: skip
 
@@ -71,8 +77,15 @@ class Student:
                     while time.monotonic() < until:
                         text = await asyncio.wait_for(ws.recv(), timeout=10)
                         if text.startswith('{"type":"frame"'):
+                            # Not parsed: 3,000 frames/s would make this process, not
+                            # the server, the bottleneck (as in bench/load.py).
                             self.frames += 1
-                            self.sim_t = orjson.loads(text)["t"]
+                            found = FRAME_T.search(text, 0, 200)
+                            if found:
+                                t = float(found.group(1))
+                                if t > self.sim_t:  # a reset rewinds t: not progress
+                                    self.advanced += t - self.sim_t
+                                self.sim_t = t
                 finally:
                     actor.cancel()
                     with contextlib.suppress(asyncio.CancelledError):
@@ -90,8 +103,8 @@ async def soak(url: str, control: dict, args, pid: int) -> dict:
     await asyncio.sleep(10)  # everyone connected and playing
     samples, lowest_fps = [], float("inf")
     def snapshot() -> tuple:
-        return (time.monotonic(), [s.frames for s in students], [s.sim_t for s in students],
-                [s.resets for s in students])  # fmt: skip
+        return (time.monotonic(), [s.frames for s in students],
+                [s.advanced for s in students])  # fmt: skip
 
     last = snapshot()
     while time.monotonic() < until - args.every:
@@ -99,10 +112,9 @@ async def soak(url: str, control: dict, args, pid: int) -> dict:
         now = time.monotonic()
         wall = now - last[0]
         fps = [(s.frames - f) / wall for s, f in zip(students, last[1], strict=True)]
-        speed = [(s.sim_t - t) / wall for s, t in zip(students, last[2], strict=True)]
+        speed = [(s.advanced - a) / wall for s, a in zip(students, last[2], strict=True)]
         alive = [i for i, s in enumerate(students) if s.dropped is None]
-        # A reset rewinds t: such an interval says nothing about the speed.
-        speeds = [speed[i] for i in alive if students[i].resets == last[3][i]]
+        speeds = [speed[i] for i in alive]
         sample = {
             "minute": round((now - (until - 60 * args.minutes - 10)) / 60, 2),
             "rss_mib": round(rss_mib(pid), 1),

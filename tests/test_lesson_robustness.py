@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import re
 import time
 from pathlib import Path
@@ -39,12 +40,14 @@ FILE = "mutant.yaml"
 
 # 3,200 examples in all, about 25 s on a 2-core machine (the file stays under 60 s).
 FUZZ = settings(
-    max_examples=1400,
+    # The CI size; scripts/fuzz-lessons asks for more, and new ones, as a nightly job
+    # would (ADAPTLAB_FUZZ_EXAMPLES, ADAPTLAB_FUZZ_RANDOM=1).
+    max_examples=int(os.environ.get("ADAPTLAB_FUZZ_EXAMPLES", "1400")),
     deadline=None,  # timed below, wall clock
     database=None,  # nothing written into the working tree
     # The same examples on every CI run, so a failure is a bug and never a lucky draw;
-    # set it to False locally to explore new ones.
-    derandomize=True,
+    # scripts/fuzz-lessons explores new ones.
+    derandomize=os.environ.get("ADAPTLAB_FUZZ_RANDOM") != "1",
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 

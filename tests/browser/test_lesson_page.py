@@ -550,3 +550,52 @@ def test_connection_loss_shows_a_banner_and_reconnects(browser) -> None:
     finally:
         context.close()
         server.stop()
+
+
+_TWENTY_PAGES_JS = """
+async (lessonId) => {
+  const { LessonConnection } = await import("/static/js/ws.js");
+  window.opens = [];
+  const url = `ws://${location.host}/ws/${lessonId}`;
+  window.pages = Array.from({ length: 20 }, (_, i) => {
+    const c = new LessonConnection(url, {
+      onMessage() {},
+      onOpen() { window.opens.push({ page: i, at: performance.now() }); },
+    });
+    c.connect();
+    return c;
+  });
+}
+"""
+
+
+def test_twenty_pages_reconnect_spread_over_seconds_after_a_restart(
+    browser, monkeypatch
+) -> None:
+    """The page's own reconnect code (static/js/ws.js), twenty times in one real browser,
+    against a real server that is stopped and started again on the same port: the
+    twenty reconnects must not arrive at one instant (a class would hammer the server)."""
+    if os.environ.get("ADAPTLAB_TEST_URL"):
+        pytest.skip("needs a server of its own to stop and restart")
+    # Twenty pages of one browser stand for twenty students' computers.
+    monkeypatch.setenv("ADAPTLAB_MAX_SESSIONS_PER_CLIENT", "0")
+    server = Server().start()
+    context = browser.new_context()
+    try:
+        page = context.new_page()
+        page.goto(f"{server.url}/")
+        page.evaluate(_TWENTY_PAGES_JS, "p000_jump_nodes")
+        page.wait_for_function("() => window.opens.length >= 20", timeout=60_000)
+        server.stop()
+        server = Server(server.port).start()
+        page.wait_for_function("() => window.opens.length >= 40", timeout=90_000)
+        again = [o["at"] for o in page.evaluate("() => window.opens")[20:]]
+        spread_s = (max(again) - min(again)) / 1000
+        assert spread_s >= 1.0, f"the twenty pages came back within {spread_s:.2f} s"
+        # and not in one burst: at most a quarter of them within any 100 ms
+        again.sort()
+        burst = max(sum(1 for t in again if a <= t < a + 100) for a in again)
+        assert burst <= 5, f"{burst} of 20 pages reconnected within 100 ms"
+    finally:
+        context.close()
+        server.stop()
