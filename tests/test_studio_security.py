@@ -294,7 +294,7 @@ def test_wrong_tokens_are_limited(studio):
 
 
 @pytest.mark.parametrize("name", [
-    "../escape.yaml", "/tmp/escape.yaml", "sub/escape.yaml", "..\\escape.yaml",
+    "../escape.yaml", "/elsewhere/escape.yaml", "sub/escape.yaml", "..\\escape.yaml",
     "escape\x00.yaml", "..yaml", ".hidden.yaml", "escape.txt", "", "C:escape.yaml",
     "a" * 200 + ".yaml",
 ])  # fmt: skip
@@ -334,7 +334,7 @@ def test_save_does_not_overwrite_without_the_checkbox(studio, tmp_path):
     page.click(save)
     page.wait_for_text("already exists")
     assert "jump_nodes: 5" in (tmp_path / "kept.yaml").read_text()
-    for bad in ("../escape.yaml", "/tmp/escape.yaml", "a\x00.yaml"):
+    for bad in ("../escape.yaml", "/elsewhere/escape.yaml", "a\x00.yaml"):
         page.set(name_field, bad)
         page.click(save)
         page.wait_for_text(f"**Not saved:** {bad!r}")
