@@ -29,6 +29,7 @@ COPY package.json package-lock.json /app/
 RUN npm ci --omit=dev --no-audit --no-fund --loglevel=error
 
 COPY pyproject.toml README.md /app/
+COPY adaptlab /app/adaptlab
 COPY sim /app/sim
 COPY server /app/server
 COPY lessons /app/lessons

@@ -27,11 +27,11 @@ import statistics
 import time
 from pathlib import Path
 
-from server.check_language import compile_check
-from server.grading import RunData, control_values, headless_history, namespace
-from server.lesson import load_lesson
-from server.simulations import build_simulations
-from server.tasks import GoalTask, lesson_tasks
+from adaptlab.server.check_language import compile_check
+from adaptlab.server.grading import RunData, control_values, headless_history, namespace
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.server.tasks import GoalTask, lesson_tasks
 
 FRAME_HZ = 30.0
 

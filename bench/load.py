@@ -1,6 +1,6 @@
 """Load benchmark: a whole class of students on one server.
 
-Starts the real server (``python -m server.cli serve``) on a free loopback port, opens
+Starts the real server (``python -m adaptlab.server.cli serve``) on a free loopback port, opens
 ``--clients`` concurrent lesson websockets from this (second) process with asyncio and
 the ``websockets`` library, as a browser would (permessage-deflate on), and prints JSON:
 
@@ -412,7 +412,8 @@ def main(argv: list[str] | None = None) -> int:
     # A file, not a pipe: a full pipe would block the server's logging mid-benchmark.
     log = tempfile.TemporaryFile()  # noqa: SIM115 (closed in the finally below)
     server = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
+        [sys.executable, "-m", "adaptlab.server.cli", "serve",
+         "--host", "127.0.0.1", "--port", str(port)],
         cwd=REPO,
         env=env,
         stdout=subprocess.DEVNULL,

@@ -26,9 +26,9 @@ import statistics
 import time
 from pathlib import Path
 
-from server.grading import advance, prepare
-from server.lesson import Control, load_lesson
-from server.runfile import parse_run_file, record, replay
+from adaptlab.server.grading import advance, prepare
+from adaptlab.server.lesson import Control, load_lesson
+from adaptlab.server.runfile import parse_run_file, record, replay
 
 LESSONS = Path(__file__).resolve().parents[1] / "lessons"
 

@@ -28,15 +28,15 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
-from sim.simulate import run  # noqa: E402
-from sim.systems.arm_friction import ArmFrictionSimulation  # noqa: E402
-from sim.systems.arm_friction_numpy import run_numpy_loop, smoothed_rhs  # noqa: E402
+from adaptlab.sim.simulate import run  # noqa: E402
+from adaptlab.sim.systems.arm_friction import ArmFrictionSimulation  # noqa: E402
+from adaptlab.sim.systems.arm_friction_numpy import run_numpy_loop, smoothed_rhs  # noqa: E402
 
 CONTROLLERS = {"pd": ("pd", 0), "standard_nn": ("nn", 0), "augmented_nn": ("nn", 3)}
 
 READY_SNIPPET = """
 import time; t0 = time.perf_counter()
-from sim.systems.arm_friction import ArmFrictionSimulation
+from adaptlab.sim.systems.arm_friction import ArmFrictionSimulation
 s = ArmFrictionSimulation("augmented_nn"); s.step(1)
 print(time.perf_counter() - t0)
 """

@@ -164,7 +164,7 @@ def main() -> int:
                ADAPTLAB_DATA_DIR=tempfile.mkdtemp(prefix="adaptlab-soak-"))  # fmt: skip
     log = tempfile.TemporaryFile()  # noqa: SIM115 (closed below)
     server = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "serve", "--port", str(port)],
+        [sys.executable, "-m", "adaptlab.server.cli", "serve", "--port", str(port)],
         cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=log,
     )  # fmt: skip
     try:

@@ -28,16 +28,16 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
 
-import sim.approximators.rbf as rbf_mod  # noqa: E402
-import sim.controllers.unicycle_control as ctrl_mod  # noqa: E402
-import sim.plants.unicycle as plant_mod  # noqa: E402
-import sim.systems.unicycle as sys_mod  # noqa: E402
-from sim.simulate import run  # noqa: E402
-from sim.systems.unicycle import UnicycleSimulation  # noqa: E402
+import adaptlab.sim.approximators.rbf as rbf_mod  # noqa: E402
+import adaptlab.sim.controllers.unicycle_control as ctrl_mod  # noqa: E402
+import adaptlab.sim.plants.unicycle as plant_mod  # noqa: E402
+import adaptlab.sim.systems.unicycle as sys_mod  # noqa: E402
+from adaptlab.sim.simulate import run  # noqa: E402
+from adaptlab.sim.systems.unicycle import UnicycleSimulation  # noqa: E402
 
 READY_SNIPPET = """
 import time; t0 = time.perf_counter()
-from sim.systems.unicycle import UnicycleSimulation
+from adaptlab.sim.systems.unicycle import UnicycleSimulation
 s = UnicycleSimulation("ansmc", controller="ansmc"); s.step(1)
 print(time.perf_counter() - t0)
 """

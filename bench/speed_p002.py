@@ -26,10 +26,10 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from sim.controllers.flexible_link_control import slopes  # noqa: E402
-from sim.plants.flexible_link import FlexibleLinkParams, system_matrices  # noqa: E402
-from sim.simulate import run  # noqa: E402
-from sim.systems.flexible_link import TABLE, FlexibleLinkSimulation  # noqa: E402
+from adaptlab.sim.controllers.flexible_link_control import slopes  # noqa: E402
+from adaptlab.sim.plants.flexible_link import FlexibleLinkParams, system_matrices  # noqa: E402
+from adaptlab.sim.simulate import run  # noqa: E402
+from adaptlab.sim.systems.flexible_link import TABLE, FlexibleLinkSimulation  # noqa: E402
 
 
 def numpy_loop(duration: float, extra: bool = False) -> np.ndarray:

@@ -23,16 +23,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from sim.simulate import run  # noqa: E402
-from sim.systems.dd_arm import DDArmSimulation  # noqa: E402
+from adaptlab.sim.simulate import run  # noqa: E402
+from adaptlab.sim.systems.dd_arm import DDArmSimulation  # noqa: E402
 
 KINDS = ("ct", "fls", "smnn")
 
 CHILD = """
 import sys, time
 sys.path.insert(0, {root!r})
-from sim.simulate import run
-from sim.systems.dd_arm import DDArmSimulation
+from adaptlab.sim.simulate import run
+from adaptlab.sim.systems.dd_arm import DDArmSimulation
 s = DDArmSimulation({kind!r}, {kind!r})
 t0 = time.perf_counter(); run(s, {dur!r}); print(time.perf_counter() - t0)
 """

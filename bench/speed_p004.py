@@ -25,10 +25,10 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from sim.controllers.annc import annc_inputs, procrustes_null_basis  # noqa: E402
-from sim.plants.mobile_manipulator import build_model, s_bar, s_bar_dot_qdot  # noqa: E402
-from sim.simulate import run  # noqa: E402
-from sim.systems.mobile_manipulator import MobileManipulatorSimulation  # noqa: E402
+from adaptlab.sim.controllers.annc import annc_inputs, procrustes_null_basis  # noqa: E402
+from adaptlab.sim.plants.mobile_manipulator import build_model, s_bar, s_bar_dot_qdot  # noqa: E402
+from adaptlab.sim.simulate import run  # noqa: E402
+from adaptlab.sim.systems.mobile_manipulator import MobileManipulatorSimulation  # noqa: E402
 
 CASES = {
     "annc_literal": {},

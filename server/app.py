@@ -53,25 +53,25 @@ from fastapi.responses import Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.middleware.gzip import GZipMiddleware
 
-from server.assets import Assets
-from server.catalogue import LessonCatalog, LessonEntry, papers_with_lessons
-from server.classroom import Classroom
-from server.classroom import add_routes as add_classroom_routes
-from server.downloads import downloads_router
-from server.error_pages import broken_lesson_page, not_found_page
-from server.export import export_router
-from server.outbox import pump
-from server.protocol import ErrorCode, ProtocolError, encode
-from server.runs import runs_router
-from server.scheduler import Hub, ServerFullError, TooManySessionsError
-from server.security import SecurityMiddleware, client_address, origin_allowed
-from server.settings import Settings
-from server.tasks import public_task
+from adaptlab.server.assets import Assets
+from adaptlab.server.catalogue import LessonCatalog, LessonEntry, papers_with_lessons
+from adaptlab.server.classroom import Classroom
+from adaptlab.server.classroom import add_routes as add_classroom_routes
+from adaptlab.server.downloads import downloads_router
+from adaptlab.server.error_pages import broken_lesson_page, not_found_page
+from adaptlab.server.export import export_router
+from adaptlab.server.outbox import pump
+from adaptlab.server.protocol import ErrorCode, ProtocolError, encode
+from adaptlab.server.runs import runs_router
+from adaptlab.server.scheduler import Hub, ServerFullError, TooManySessionsError
+from adaptlab.server.security import SecurityMiddleware, client_address, origin_allowed
+from adaptlab.server.settings import Settings
+from adaptlab.server.tasks import public_task
 
 if TYPE_CHECKING:
-    from server.lesson import Lesson
-    from server.systems import Experiment
-    from sim.simulate import Simulation
+    from adaptlab.server.lesson import Lesson
+    from adaptlab.server.systems import Experiment
+    from adaptlab.sim.simulate import Simulation
 
 log = logging.getLogger("adaptlab.app")
 
@@ -82,7 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     catalog = LessonCatalog(settings.lessons_dir)
 
     def build(experiment: Experiment, names: list[str] | None) -> dict[str, Simulation]:
-        from server.simulations import build_simulations
+        from adaptlab.server.simulations import build_simulations
 
         return build_simulations(experiment, names)
 
@@ -350,7 +350,7 @@ def run_server(
 
     import uvicorn
 
-    from server.startup import check_port, startup_lines
+    from adaptlab.server.startup import check_port, startup_lines
 
     overrides: dict[str, Any] = {}
     if host is not None:
@@ -388,4 +388,6 @@ def run_server(
     else:
         for key, value in overrides.items():
             os.environ[f"ADAPTLAB_{key.upper()}"] = str(value)
-        uvicorn.run("server.app:create_app", factory=True, workers=settings.workers, **options)
+        uvicorn.run(
+            "adaptlab.server.app:create_app", factory=True, workers=settings.workers, **options
+        )

@@ -19,7 +19,7 @@ from pathlib import Path
 from fastapi import HTTPException, Request
 from fastapi.responses import Response
 
-from server.settings import Settings
+from adaptlab.server.settings import Settings
 
 VENDOR_DIRS = {"uplot": "uplot/dist", "katex": "katex/dist", "marked": "marked/lib"}
 """/vendor/<name>/ -> node_modules/<path>: only the built files, never a package's sources."""

@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from server.papers import paper
-from server.tasks import lesson_tasks
+from adaptlab.server.papers import paper
+from adaptlab.server.tasks import lesson_tasks
 
 if TYPE_CHECKING:
-    from server.lesson import Lesson
+    from adaptlab.server.lesson import Lesson
 
 log = logging.getLogger("adaptlab.catalogue")
 
@@ -127,7 +127,7 @@ class LessonCatalog:
         self._lock = threading.Lock()
 
     def _load(self, lesson_id: str, path: Path, mtime_ns: int) -> LessonEntry:
-        from server.lesson import LessonError, load_lesson
+        from adaptlab.server.lesson import LessonError, load_lesson
 
         entry = LessonEntry(lesson_id, path, mtime_ns)
         try:

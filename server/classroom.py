@@ -28,16 +28,16 @@ from fastapi import FastAPI, HTTPException, Query, Request, WebSocket
 from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, ConfigDict, Field
 
-from server import students
-from server.database import AttemptRecord, Database, default_url
-from server.exercise import OpenedHint, StudentContext
-from server.gradebook import grades_csv
-from server.tasks import draw_variant, grade_columns, lesson_tasks, variant_seed
+from adaptlab.server import students
+from adaptlab.server.database import AttemptRecord, Database, default_url
+from adaptlab.server.exercise import OpenedHint, StudentContext
+from adaptlab.server.gradebook import grades_csv
+from adaptlab.server.tasks import draw_variant, grade_columns, lesson_tasks, variant_seed
 
 if TYPE_CHECKING:
-    from server.catalogue import LessonCatalog, LessonEntry
-    from server.scheduler import Hub
-    from server.settings import Settings
+    from adaptlab.server.catalogue import LessonCatalog, LessonEntry
+    from adaptlab.server.scheduler import Hub
+    from adaptlab.server.settings import Settings
 
 log = logging.getLogger("adaptlab.classroom")
 
@@ -240,7 +240,7 @@ def add_routes(app: FastAPI, classroom: Classroom, catalog: LessonCatalog, hub: 
 
     async def attempt_run(attempt_id: int):
         """The run file of an attempt's evidence (404: none; 409: the lesson changed)."""
-        from server.runfile import RunFileError, from_evidence
+        from adaptlab.server.runfile import RunFileError, from_evidence
 
         record = await asyncio.to_thread(database.attempt, attempt_id)
         if record is None or not record.evidence:
@@ -268,7 +268,7 @@ def add_routes(app: FastAPI, classroom: Classroom, catalog: LessonCatalog, hub: 
     @app.get("/api/instructor/attempts/{attempt_id}/replay.html")
     async def attempt_replay(request: Request, attempt_id: int, token: str | None = Query(None)):
         """The attempt's run as the offline page of server/export.py, to watch or keep."""
-        from server.export import export_html
+        from adaptlab.server.export import export_html
 
         instructor(request, token)
         _, run = await attempt_run(attempt_id)

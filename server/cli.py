@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.set_defaults(func=_check)
 
-    from server.gradebook import add_classroom_commands
+    from adaptlab.server.gradebook import add_classroom_commands
 
     add_classroom_commands(sub)
 
@@ -126,8 +126,8 @@ def main(argv: list[str] | None = None) -> int:
 def _serve(args) -> int:
     from pydantic import ValidationError
 
-    from server.app import run_server
-    from server.startup import PortUnavailableError
+    from adaptlab.server.app import run_server
+    from adaptlab.server.startup import PortUnavailableError
 
     try:
         run_server(host=args.host, port=args.port, lessons_dir=args.lessons)
@@ -142,8 +142,8 @@ def _serve(args) -> int:
 
 
 def _run(args) -> int:
-    from server.headless import run_headless, summarize, write_signals
-    from server.lesson import LessonError, load_lesson
+    from adaptlab.server.headless import run_headless, summarize, write_signals
+    from adaptlab.server.lesson import LessonError, load_lesson
 
     try:
         lesson = load_lesson(args.lesson, overrides=args.set)
@@ -175,9 +175,9 @@ def _run(args) -> int:
 
 def _record(args, lesson, names) -> int:
     """``adaptlab run --at ... --record``: the lesson's live runs with timed changes."""
-    from server.headless import summarize, write_signals
-    from server.lesson_file import LessonError, read_file
-    from server.runfile import RunFileError, record, replay
+    from adaptlab.server.headless import summarize, write_signals
+    from adaptlab.server.lesson_file import LessonError, read_file
+    from adaptlab.server.runfile import RunFileError, record, replay
 
     if args.set:
         print("--set changes the lesson itself, which a run file could not replay; use "
@@ -210,7 +210,7 @@ def _timed_change(item: str, lesson) -> dict:
     """``T:KEY=VALUE`` -> a run-file event. KEY is a control id, or a parameter path: a
     path exactly one control is bound to becomes that control (its range and target
     apply)."""
-    from server.lesson_file import load_yaml
+    from adaptlab.server.lesson_file import load_yaml
 
     when, sep, change = item.partition(":")
     key, eq, raw = change.partition("=")
@@ -233,7 +233,7 @@ def _timed_change(item: str, lesson) -> dict:
 def _open_run(path: Path, lessons: Path):
     """The run file at ``path`` (None after printing why it cannot be read), with a note
     for each thing its reader should know (server.runfile.replay_notes)."""
-    from server.runfile import RunFileError, read_run_file, replay_notes
+    from adaptlab.server.runfile import RunFileError, read_run_file, replay_notes
 
     try:
         run = read_run_file(path)
@@ -246,8 +246,8 @@ def _open_run(path: Path, lessons: Path):
 
 
 def _replay(args) -> int:
-    from server.headless import summarize, write_signals
-    from server.runfile import replay
+    from adaptlab.server.headless import summarize, write_signals
+    from adaptlab.server.runfile import replay
 
     if args.until is not None and not (0 < args.until <= 3600):
         print(f"--until: expected seconds in (0, 3600], got {args.until}", file=sys.stderr)
@@ -264,7 +264,7 @@ def _replay(args) -> int:
 
 
 def _export(args) -> int:
-    from server.export import export_run
+    from adaptlab.server.export import export_run
 
     if not (0 < args.fps <= 240):
         print(f"--fps: expected frames per second in (0, 240], got {args.fps}", file=sys.stderr)
@@ -282,10 +282,10 @@ def _export(args) -> int:
 
 
 def _check(args) -> int:
-    from server.expectations import check_expectations
-    from server.grading import check_tasks
-    from server.lesson import LessonError, load_lesson
-    from server.simulations import check_against_simulations
+    from adaptlab.server.expectations import check_expectations
+    from adaptlab.server.grading import check_tasks
+    from adaptlab.server.lesson import LessonError, load_lesson
+    from adaptlab.server.simulations import check_against_simulations
 
     paths = args.paths or [DEFAULT_LESSONS]
     files: list[Path] = []
@@ -311,7 +311,7 @@ def _check(args) -> int:
 
 
 def _approx(args) -> int:
-    from sim.approximators.jump_fit import paper_experiment
+    from adaptlab.sim.approximators.jump_fit import paper_experiment
 
     kwargs = {"seed": args.seed}
     if args.iterations:
@@ -321,7 +321,7 @@ def _approx(args) -> int:
 
 
 def _schema(args) -> int:
-    from server.lesson import SCHEMA_PATH, write_schema
+    from adaptlab.server.lesson import SCHEMA_PATH, write_schema
 
     write_schema()
     print(f"wrote {SCHEMA_PATH}")
@@ -331,9 +331,9 @@ def _schema(args) -> int:
 def _studio(args) -> int:
     from pydantic import ValidationError
 
-    from server.lesson import LessonError
-    from server.settings import Settings
-    from server.studio import StudioError, check_bind_host, run_studio
+    from adaptlab.server.lesson import LessonError
+    from adaptlab.server.settings import Settings
+    from adaptlab.server.studio import StudioError, check_bind_host, run_studio
 
     try:
         check_bind_host(args.host, args.allow_remote)

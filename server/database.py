@@ -21,7 +21,7 @@ on both back ends (SQLite stores them naive, in UTC).
 
 A task's score is the best ``points`` of its *passed* attempts: an attempt that did not
 pass counts 0, whatever partial points it carries. :meth:`Database.progress`,
-:meth:`Database.scores` and the gradebook (:mod:`server.gradebook`) all use it.
+:meth:`Database.scores` and the gradebook (:mod:`adaptlab.server.gradebook`) all use it.
 
 URLs: ``sqlite:///path/file.sqlite3`` (foreign keys on, write-ahead log, so the
 server's readers do not wait for a writer) and ``postgresql+psycopg://user@host/db``

@@ -27,14 +27,14 @@ So:
 * **Streaming**: the worker keeps the run's arrays and writes the response piece by
   piece on demand (``PIECE_BYTES`` at a time, one piece ahead of the socket), so no
   process ever holds the whole text. The CSV pieces are written by
-  :func:`server.headless.signals_csv` itself over row slices (its layout, its
+  :func:`adaptlab.server.headless.signals_csv` itself over row slices (its layout, its
   formatting), the JSON pieces by orjson over row slices of the arrays of
-  :meth:`server.headless.SampledRun.to_json`; joined, they are byte for byte what
+  :meth:`adaptlab.server.headless.SampledRun.to_json`; joined, they are byte for byte what
   ``to_csv()`` and ``protocol.finite_json(to_json())`` give.
 * **Spawned, not forked**: the server process has threads whose locks a forked child
   would inherit held. A spawned child imports the parent's ``__main__`` again, so a
   script that builds and serves the app must do so under ``if __name__ == "__main__"``
-  (``adaptlab serve``, ``python -m server.cli``, uvicorn and pytest all do).
+  (``adaptlab serve``, ``python -m adaptlab.server.cli``, uvicorn and pytest all do).
 * **gzip**: the app's ``GZipMiddleware`` compresses a streamed body message by message
   (a sync flush after each) and hands any message of at least 128 KiB to a thread
   (zlib releases the GIL), so the pieces are made larger than that.
@@ -63,13 +63,13 @@ from fastapi import APIRouter, FastAPI, HTTPException, Query, Request
 from starlette.responses import Response, StreamingResponse
 from starlette.types import Receive, Scope, Send
 
-from server.protocol import ORJSON_OPTIONS, NonFiniteError
+from adaptlab.server.protocol import ORJSON_OPTIONS, NonFiniteError
 
 if TYPE_CHECKING:
-    from server.catalogue import LessonCatalog
-    from server.headless import SampledRun
-    from server.lesson import Lesson
-    from server.settings import Settings
+    from adaptlab.server.catalogue import LessonCatalog
+    from adaptlab.server.headless import SampledRun
+    from adaptlab.server.lesson import Lesson
+    from adaptlab.server.settings import Settings
 
 log = logging.getLogger("adaptlab.downloads")
 
@@ -102,7 +102,7 @@ def _worker_started() -> None:
     the simulations imported now rather than during the first run."""
     if hasattr(os, "nice"):
         os.nice(10)
-    import server.headless  # noqa: F401
+    import adaptlab.server.headless  # noqa: F401
 
 
 def _worker_pid() -> int:
@@ -119,7 +119,7 @@ def _worker_run(
     fmt: Format,
 ) -> int:
     """Run ``controller`` and keep its response ready to be pulled; returns the rows."""
-    from server.headless import SampledRun
+    from adaptlab.server.headless import SampledRun
 
     _STREAMS.clear()  # a download whose end was never told to this worker
     run = SampledRun.run(lesson_id, experiment, controller, duration, sample_hz)
@@ -154,8 +154,8 @@ def _rows_per_piece(run: SampledRun) -> int:
 def csv_pieces(run: SampledRun) -> Iterator[bytes]:
     """``run.to_csv()`` (server/headless.py's layout) in pieces: the header, then rows
     written by the same ``signals_csv`` over slices of the result."""
-    from server.headless import signals_csv
-    from sim.simulate import Result
+    from adaptlab.server.headless import signals_csv
+    from adaptlab.sim.simulate import Result
 
     result = run.result
 

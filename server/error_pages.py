@@ -18,7 +18,7 @@ from html import escape
 
 from fastapi.responses import HTMLResponse
 
-from server.catalogue import LessonEntry
+from adaptlab.server.catalogue import LessonEntry
 
 _PAGE = """<!doctype html>
 <html lang="en">

@@ -25,9 +25,9 @@ from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from server.check_language import Check, CheckError
-from server.database import AttemptRecord
-from server.grading import (
+from adaptlab.server.check_language import Check, CheckError
+from adaptlab.server.database import AttemptRecord
+from adaptlab.server.grading import (
     Evidence,
     Grade,
     RunData,
@@ -40,8 +40,8 @@ from server.grading import (
     grade_predict,
     new_history,
 )
-from server.protocol import HintMessage, ProtocolError, ResultMessage
-from server.tasks import (
+from adaptlab.server.protocol import HintMessage, ProtocolError, ResultMessage
+from adaptlab.server.tasks import (
     ChoiceTask,
     GoalTask,
     PredictTask,
@@ -53,9 +53,9 @@ from server.tasks import (
 )
 
 if TYPE_CHECKING:
-    from server.lesson import Lesson
-    from server.page import Page
-    from sim.simulate import Simulation
+    from adaptlab.server.lesson import Lesson
+    from adaptlab.server.page import Page
+    from adaptlab.sim.simulate import Simulation
 
 log = logging.getLogger("adaptlab.exercise")
 

@@ -1,7 +1,7 @@
 """What a narrative step claims the student will see, as checks ``adaptlab check`` runs.
 
 A step that tells the student to watch something carries that claim in ``expect:``;
-each item is a check expression (:mod:`server.check_language`) that must hold on a
+each item is a check expression (:mod:`adaptlab.server.check_language`) that must hold on a
 headless run of the lesson with the settings the step assumes::
 
     steps:
@@ -20,7 +20,7 @@ The run starts from the lesson's values, then the step's ``settings``, then the 
 ``with`` (all control id -> value, checked as the page checks a student's value),
 then each ``changes`` entry at its time. ``on: every_variant`` (the default) runs the
 claim on the lesson's own values *and* on the self-test variants of
-:data:`server.grading.SELF_TEST_VARIANTS`, since a student sees their own variant; a
+:data:`adaptlab.server.grading.SELF_TEST_VARIANTS`, since a student sees their own variant; a
 claim about the numbers the text quotes for the paper's values says
 ``on: lesson_values``.
 
@@ -35,12 +35,12 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import Field, model_validator
 
-from server.schema_types import Name, Strict
-from server.tasks import Expression, SolutionValue
+from adaptlab.server.schema_types import Name, Strict
+from adaptlab.server.tasks import Expression, SolutionValue
 
 if TYPE_CHECKING:
-    from server.lesson import Lesson
-    from server.lesson_file import LessonIssue
+    from adaptlab.server.lesson import Lesson
+    from adaptlab.server.lesson_file import LessonIssue
 
 
 class Change(Strict):
@@ -88,18 +88,18 @@ def check_expectations(lesson: Lesson, file: str, self_test: bool = True) -> lis
     check compiles; with ``self_test``, each claim holds on its headless run(s).
 
     Issues are located at ``steps.N.expect.K`` (or ``steps.N.settings``) in ``file``."""
-    from server.check_language import CheckError, compile_check
-    from server.grading import (
+    from adaptlab.server.check_language import CheckError, compile_check
+    from adaptlab.server.grading import (
         SELF_TEST_VARIANTS,
         grade_goal,
         headless_history,
         namespace,
     )
-    from server.lesson_file import LessonIssue, line_finder
-    from server.page import Page
-    from server.protocol import ProtocolError
-    from server.simulations import build_simulations
-    from server.tasks import draw_variant
+    from adaptlab.server.lesson_file import LessonIssue, line_finder
+    from adaptlab.server.page import Page
+    from adaptlab.server.protocol import ProtocolError
+    from adaptlab.server.simulations import build_simulations
+    from adaptlab.server.tasks import draw_variant
 
     issues: list[LessonIssue] = []
     lines = line_finder(file)

@@ -54,15 +54,15 @@ import numpy as np
 from fastapi import APIRouter, HTTPException, Request
 from starlette.responses import Response
 
-from server import scene
-from server.grading import advance, prepare
-from server.runfile import MAX_FILE_BYTES, RunFile, RunFileError, parse_run_file, replay
-from server.session import POSE_DECIMALS
+from adaptlab.server import scene
+from adaptlab.server.grading import advance, prepare
+from adaptlab.server.runfile import MAX_FILE_BYTES, RunFile, RunFileError, parse_run_file, replay
+from adaptlab.server.session import POSE_DECIMALS
 
 if TYPE_CHECKING:
-    from server.page import Page
-    from server.settings import Settings
-    from sim.simulate import Simulation
+    from adaptlab.server.page import Page
+    from adaptlab.server.settings import Settings
+    from adaptlab.sim.simulate import Simulation
 
 REPO = Path(__file__).resolve().parents[1]
 STATIC = REPO / "static"
@@ -198,7 +198,7 @@ def change_list(run: RunFile, page: Page) -> list[dict[str, Any]]:
 def payload(run: RunFile, fps: float = DEFAULT_FPS, plot_hz: float = PLOT_HZ) -> dict[str, Any]:
     """Everything the exported page shows, as JSON-ready data (numpy arrays as leaves,
     written compactly by :func:`compact_json`)."""
-    from server.classroom import package_version
+    from adaptlab.server.classroom import package_version
 
     recording, page, sims = record_frames(run, fps, plot_hz)
     first = next(iter(sims.values()))
@@ -347,7 +347,7 @@ def _json_safe(text: str) -> str:
 
 def _vendor_paths(settings: Settings | None) -> tuple[Path, Path]:
     """(node_modules, meshcat viewer dist) of ``settings`` or of the installed packages."""
-    from server.settings import REPO_ROOT, _installed_meshcat_dist
+    from adaptlab.server.settings import REPO_ROOT, _installed_meshcat_dist
 
     modules = settings.node_modules_dir if settings is not None else REPO_ROOT / "node_modules"
     dist = settings.meshcat_dist_dir if settings is not None else None
@@ -398,7 +398,7 @@ class Written:
 def export_run(run: RunFile, out: Path, fps: float = DEFAULT_FPS) -> Written:
     """Write ``run`` to ``out``: the HTML page for ``.html``/``.htm``, every signal for
     ``.csv``/``.json`` (server/headless.write_signals, the layout of ``adaptlab replay``)."""
-    from server.headless import write_signals
+    from adaptlab.server.headless import write_signals
 
     start = time.perf_counter()
     suffix = out.suffix.lower()

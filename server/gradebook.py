@@ -27,7 +27,7 @@ the ones its import recognises as *who* a row is, not a grade:
 Then one column per graded task, in the order given, headed ``<title> (<points> pts)``:
 the points possible are in the header, because a new column creates a new assignment
 on import and the instructor needs its maximum. A cell is the student's best points
-over their *passed* attempts (:mod:`server.database`), ``0`` if they never passed it:
+over their *passed* attempts (:mod:`adaptlab.server.database`), ``0`` if they never passed it:
 an empty cell would mean "not graded" to Canvas and be left out of its totals.
 ``Total`` is the sum of the row's task cells. Numbers are written plainly (``1``,
 ``0.5``, at most 4 decimals), never in exponent form.
@@ -48,7 +48,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
-from server.database import Database, database_from_env, student_sort_key
+from adaptlab.server.database import Database, database_from_env, student_sort_key
 
 DEFAULT_LESSONS: Final = Path(__file__).resolve().parents[1] / "lessons"
 IDENTITY_COLUMNS: Final = ("Student", "ID", "SIS User ID", "SIS Login ID", "Section")
@@ -210,6 +210,6 @@ def run_grades(args: argparse.Namespace, columns: list[GradeColumn]) -> int:
 
 
 def _grades(args: argparse.Namespace) -> int:
-    from server.tasks import lesson_columns  # the lessons' graded tasks
+    from adaptlab.server.tasks import lesson_columns  # the lessons' graded tasks
 
     return run_grades(args, lesson_columns(args.lessons))

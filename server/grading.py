@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from server.check_language import (
+from adaptlab.server.check_language import (
     Check,
     CheckError,
     Namespace,
@@ -35,13 +35,13 @@ from server.check_language import (
     compile_value,
     format_quantity,
 )
-from server.history import CHECK_HZ, HISTORY_S, History
-from server.lesson_file import LessonIssue, line_finder
-from server.page import Page
-from server.protocol import ProtocolError
-from server.session import finite_prefix
-from server.simulations import build_simulations
-from server.tasks import (
+from adaptlab.server.history import CHECK_HZ, HISTORY_S, History
+from adaptlab.server.lesson_file import LessonIssue, line_finder
+from adaptlab.server.page import Page
+from adaptlab.server.protocol import ProtocolError
+from adaptlab.server.session import finite_prefix
+from adaptlab.server.simulations import build_simulations
+from adaptlab.server.tasks import (
     ChoiceTask,
     GoalTask,
     PredictTask,
@@ -54,8 +54,8 @@ from server.tasks import (
 )
 
 if TYPE_CHECKING:
-    from server.lesson import Control, Lesson
-    from sim.simulate import Simulation
+    from adaptlab.server.lesson import Control, Lesson
+    from adaptlab.sim.simulate import Simulation
 
 SELF_TEST_VARIANTS = (1, 2, 3)
 """Variant numbers ``adaptlab check`` runs every task on (a lesson without variants

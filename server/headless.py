@@ -36,11 +36,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from server.simulations import build_simulations
-from sim.simulate import Result, Simulation, run
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.simulate import Result, Simulation, run
 
 if TYPE_CHECKING:
-    from server.systems import Experiment
+    from adaptlab.server.systems import Experiment
 
 
 def run_headless(

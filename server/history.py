@@ -18,7 +18,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from sim.simulate import Simulation
+from adaptlab.sim.simulate import Simulation
 
 CHECK_HZ = 200.0
 """Samples per simulated second kept for the checks [Hz]: 5 samples per 40 Hz

@@ -7,7 +7,7 @@ from the file (``yaml.SafeLoader``), refuses unknown keys and duplicate keys, an
 reports *every* error at once as ``file:line: key.path: message``.
 
 The JSON Schema published for editors (lessons/lesson.schema.json) is generated from
-these models by ``python -m server.lesson --schema`` and checked by a test.
+these models by ``python -m adaptlab.server.lesson --schema`` and checked by a test.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from server.expectations import Expectation
-from server.lesson_file import (
+from adaptlab.server.expectations import Expectation
+from adaptlab.server.lesson_file import (
     MAX_ISSUES,
     LessonError,
     LessonIssue,
@@ -32,12 +32,12 @@ from server.lesson_file import (
     read_text,
     shorten,
 )
-from server.schema_types import Finite, Name, Strict
-from server.tasks import SolutionValue, Task, Variant
+from adaptlab.server.schema_types import Finite, Name, Strict
+from adaptlab.server.tasks import SolutionValue, Task, Variant
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "lessons" / "lesson.schema.json"
 
-from server.systems import Experiment  # noqa: E402  (the union of every system)
+from adaptlab.server.systems import Experiment  # noqa: E402  (the union of every system)
 
 
 # ---------------------------------------------------------------------------------------

@@ -30,7 +30,7 @@ from collections.abc import Awaitable, Callable
 
 import numpy as np
 
-from server.protocol import FrameMessage, Samples, ServerMessage, encode
+from adaptlab.server.protocol import FrameMessage, Samples, ServerMessage, encode
 
 log = logging.getLogger("adaptlab.outbox")
 

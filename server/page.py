@@ -5,7 +5,7 @@ controls with their current values, plots), the runs of the comparison with thei
 legend and colour, the column layout of every signal, and the rates. The ``scene``
 message describes the 3D view. Both are built here from the validated
 :class:`~server.lesson.Lesson` and the session's simulations; nothing here steps a
-simulation or keeps playback state (that is :mod:`server.session`).
+simulation or keeps playback state (that is :mod:`adaptlab.server.session`).
 
 The other direction: a ``set`` from the browser names a control and a value, which
 :meth:`Page.control` and :func:`validate_control_value` check against the lesson's
@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from pydantic import BaseModel
 
-from server import scene
-from server.protocol import (
+from adaptlab.server import scene
+from adaptlab.server.protocol import (
     HelloMessage,
     PlaybackState,
     ProtocolError,
@@ -31,11 +31,11 @@ from server.protocol import (
     SignalDescription,
     to_jsonable,
 )
-from server.tasks import public_task
+from adaptlab.server.tasks import public_task
 
 if TYPE_CHECKING:
-    from server.lesson import Control, Lesson, Metric
-    from sim.simulate import Simulation
+    from adaptlab.server.lesson import Control, Lesson, Metric
+    from adaptlab.sim.simulate import Simulation
 
 RUN_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
 """Plot colour of the n-th run (matplotlib's tab10 order)."""
@@ -271,7 +271,7 @@ class Page:
         """``hello.lesson.numbers[i]``: the lesson's row, its runs, its display unit and
         the factor that turns the signal's value into it (value / factor; a signal not in
         SI, e.g. paper 003's tip error in mm, is converted from its own unit)."""
-        from server.grading import unit_factor
+        from adaptlab.server.grading import unit_factor
 
         base = metric.signal.split("[")[0]
         sim = self.sims[self.runs[0].name]
@@ -295,8 +295,8 @@ class Page:
 
 def _si_factor(unit: str) -> float:
     """SI value of one ``unit`` (1 for a unit the check language does not know)."""
-    from server.check_language import CheckError
-    from server.grading import unit_factor
+    from adaptlab.server.check_language import CheckError
+    from adaptlab.server.grading import unit_factor
 
     try:
         return unit_factor(unit)

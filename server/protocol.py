@@ -121,7 +121,7 @@ class SceneMessage(TypedDict):
 
 Samples = dict[str, Any]
 """``frame.samples``: ``"t"`` -> (n,) array [s]; each run name -> {signal: (width, n)
-array}. Heterogeneous values, hence ``Any``; :mod:`server.outbox` merges them."""
+array}. Heterogeneous values, hence ``Any``; :mod:`adaptlab.server.outbox` merges them."""
 
 
 class FrameMessage(TypedDict):

@@ -42,12 +42,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from server.lesson_file import MAX_BYTES, LessonError
+from adaptlab.server.lesson_file import MAX_BYTES, LessonError
 
 if TYPE_CHECKING:
-    from server.lesson import Lesson
-    from server.page import Page
-    from sim.simulate import Result
+    from adaptlab.server.lesson import Lesson
+    from adaptlab.server.page import Page
+    from adaptlab.sim.simulate import Result
 
 FORMAT = "adaptlab-run/1"
 MAX_FILE_BYTES = MAX_BYTES + 1024 * 1024
@@ -157,7 +157,7 @@ def parse_run_file(raw: bytes | str, file: str = "<run>") -> RunFile:
         problems.append(("lesson.id", "expected the lesson's id as text"))
     if not isinstance(text, str):
         raise RunFileError(file, problems + [("lesson.text", "expected the lesson's YAML text")])
-    from server.lesson import parse_lesson
+    from adaptlab.server.lesson import parse_lesson
 
     try:
         lesson = parse_lesson(text, f"{file}: lesson.text")
@@ -236,8 +236,8 @@ def _read_variant(value: Any, lesson: Lesson, run: RunFile, problems: list) -> N
 
 
 def _page(lesson: Lesson) -> Page:
-    from server.page import Page
-    from server.simulations import build_simulations
+    from adaptlab.server.page import Page
+    from adaptlab.server.simulations import build_simulations
 
     sims = build_simulations(lesson.experiment, lesson.runs)
     return Page("", lesson, {name: sims[name] for name in lesson.runs})
@@ -245,7 +245,7 @@ def _page(lesson: Lesson) -> Page:
 
 def _read_initial(value: Any, page: Page, run: RunFile, problems: list) -> None:
     """``initial``: control id -> value, each checked as the page checks a student's."""
-    from server.protocol import ProtocolError
+    from adaptlab.server.protocol import ProtocolError
 
     if not isinstance(value, dict):
         problems.append(("initial", "expected a mapping of control id -> value"))
@@ -254,8 +254,8 @@ def _read_initial(value: Any, page: Page, run: RunFile, problems: list) -> None:
         problems.append(("initial", f"{len(value)} entries; the lesson has "
                          f"{len(page.controls)} controls"))  # fmt: skip
         return
-    from server.grading import set_control
-    from sim.simulate import ParameterError
+    from adaptlab.server.grading import set_control
+    from adaptlab.sim.simulate import ParameterError
 
     for control_id, v in value.items():
         try:  # as the page checks it, then as the simulation takes it (a whole number...)
@@ -267,9 +267,9 @@ def _read_initial(value: Any, page: Page, run: RunFile, problems: list) -> None:
 
 
 def _read_events(value: Any, page: Page, run: RunFile, problems: list) -> None:
-    from server.grading import set_control
-    from server.protocol import ProtocolError
-    from sim.simulate import ParameterError
+    from adaptlab.server.grading import set_control
+    from adaptlab.server.protocol import ProtocolError
+    from adaptlab.sim.simulate import ParameterError
 
     if not isinstance(value, list):
         problems.append(("events", "expected a list"))
@@ -379,7 +379,7 @@ def record(
     variant: Mapping[str, float] | None = None,
 ) -> RunFile:
     """A run file for a run of ``lesson`` (its text ``lesson_text``) to ``until`` [s]."""
-    from server.classroom import package_version
+    from adaptlab.server.classroom import package_version
 
     run = RunFile(
         lesson_id, lesson_text, package_version(), variant_seed, dict(variant or {}),
@@ -392,7 +392,7 @@ def from_evidence(lesson_text: str, evidence: Mapping[str, Any]) -> RunFile:
     """The run file of a graded attempt's evidence (server/grading.py ``Evidence``): the
     run from its reset to the step it was checked at. ``lesson_text`` must be the text
     the attempt was made on (its sha256 is the evidence's ``lesson_hash``)."""
-    from server.lesson import parse_lesson
+    from adaptlab.server.lesson import parse_lesson
 
     lesson_id = str(evidence.get("lesson_id", ""))
     if hashlib.sha256(lesson_text.encode("utf-8")).hexdigest() != evidence.get("lesson_hash"):
@@ -414,8 +414,8 @@ def replay(run: RunFile, until: float | None = None) -> dict[str, Result]:
     """Every signal of every live run, regenerated from the run file to its end (or to
     ``until`` [s], if earlier): the numbers of the recorded run, bit for bit on the same
     machine and version."""
-    from server.grading import advance, prepare
-    from sim.simulate import Result
+    from adaptlab.server.grading import advance, prepare
+    from adaptlab.sim.simulate import Result
 
     assert run.lesson is not None
     lesson = run.lesson
@@ -445,7 +445,7 @@ def replay(run: RunFile, until: float | None = None) -> dict[str, Result]:
 def replay_notes(run: RunFile, lessons_dir: Path | None) -> list[str]:
     """What the reader of a replay should know: another package version recorded it, or
     the lesson file on disk is no longer the text the run was made with."""
-    from server.classroom import package_version
+    from adaptlab.server.classroom import package_version
 
     notes = []
     here = package_version()

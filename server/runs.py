@@ -43,13 +43,13 @@ import orjson
 from fastapi import APIRouter, HTTPException, Request
 from fastapi.responses import JSONResponse, RedirectResponse, Response
 
-from server.protocol import RateLimiter
-from server.runfile import MAX_FILE_BYTES, RunFile, RunFileError, parse_run_file
-from server.security import client_address
+from adaptlab.server.protocol import RateLimiter
+from adaptlab.server.runfile import MAX_FILE_BYTES, RunFile, RunFileError, parse_run_file
+from adaptlab.server.security import client_address
 
 if TYPE_CHECKING:
-    from server.catalogue import LessonCatalog, LessonEntry
-    from server.settings import Settings
+    from adaptlab.server.catalogue import LessonCatalog, LessonEntry
+    from adaptlab.server.settings import Settings
 
 log = logging.getLogger("adaptlab.runs")
 
@@ -153,9 +153,9 @@ def run_from_log(body: dict[str, Any], entry: LessonEntry) -> RunFile:
     """A page's ``run_log`` plus ``end_row``, completed with ``entry``'s text into a
     validated run file. LessonChangedError if the text is no longer the log's;
     RunFileError (located) for anything else wrong."""
-    from server.classroom import package_version
-    from server.runfile import FORMAT
-    from server.tasks import draw_variant
+    from adaptlab.server.classroom import package_version
+    from adaptlab.server.runfile import FORMAT
+    from adaptlab.server.tasks import draw_variant
 
     unknown = sorted(str(k)[:40] for k in body if k not in _LOG_KEYS)
     if unknown:

@@ -24,7 +24,7 @@ import numpy as np
 from meshcat.commands import Delete, SetObject, SetProperty
 from meshcat.path import Path
 
-from sim.linalg import Y_TO_Z
+from adaptlab.sim.linalg import Y_TO_Z
 
 ROOT = "adaptlab"
 GHOST_OPACITY = 0.35

@@ -5,7 +5,7 @@ Threading model (why it looks like this)
 * ONE scheduler task per server process (:meth:`Hub.run`) ticks at ``frame_hz``. Each
   tick applies the pending commands of every session, steps every playing session by
   ``speed * elapsed / dt`` steps (elapsed capped at ``max_catchup_s``, the fraction
-  carried to the next tick) and builds its frame (:meth:`server.session.Session.service`).
+  carried to the next tick) and builds its frame (:meth:`adaptlab.server.session.Session.service`).
 * Everything that touches a ``Simulation`` runs on the session's *worker*. By default
   (``sim_threads = 0``) that is the event loop itself, between I/O: the compiled core
   is fast and most of a frame's cost is Python, so a thread would only fight the loop
@@ -46,19 +46,19 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
-from server.database import AttemptRecord
-from server.exercise import Exercise, OpenedHint, StudentContext
-from server.grading import TruthCache, apply_variant
-from server.outbox import Outbox
-from server.page import Page
-from server.protocol import ErrorMessage, ProtocolError, RateLimiter, ServerMessage
-from server.session import Session
-from server.settings import Settings
+from adaptlab.server.database import AttemptRecord
+from adaptlab.server.exercise import Exercise, OpenedHint, StudentContext
+from adaptlab.server.grading import TruthCache, apply_variant
+from adaptlab.server.outbox import Outbox
+from adaptlab.server.page import Page
+from adaptlab.server.protocol import ErrorMessage, ProtocolError, RateLimiter, ServerMessage
+from adaptlab.server.session import Session
+from adaptlab.server.settings import Settings
 
 if TYPE_CHECKING:
-    from server.lesson import Lesson
-    from server.systems import Experiment
-    from sim.simulate import Simulation
+    from adaptlab.server.lesson import Lesson
+    from adaptlab.server.systems import Experiment
+    from adaptlab.sim.simulate import Simulation
 
 log = logging.getLogger("adaptlab.scheduler")
 

@@ -7,8 +7,8 @@ from typing import Annotated, Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
-from sim.parameters import Table
-from sim.simulate import ParameterError, coerce
+from adaptlab.sim.parameters import Table
+from adaptlab.sim.simulate import ParameterError, coerce
 
 NonNeg = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]

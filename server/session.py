@@ -9,13 +9,13 @@ to plots that have moved on past it; ``play`` runs on past it, a reset stops the
 again. A reset plays again unless the student had paused: a run that stopped by itself
 (at its end, or diverged) is not one the student chose to hold at t = 0.
 
-A session never runs by itself: the scheduler (:mod:`server.scheduler`) calls
+A session never runs by itself: the scheduler (:mod:`adaptlab.server.scheduler`) calls
 :meth:`Session.service` on the session's worker at every tick, and as soon as a command
 arrives; the messages it returns go to the session's :class:`~server.outbox.Outbox`.
 What the page shows (``hello``, ``scene``) and which control values are accepted is
-:mod:`server.page`.
+:mod:`adaptlab.server.page`.
 
-Two sides, two threads (see :mod:`server.scheduler` for why):
+Two sides, two threads (see :mod:`adaptlab.server.scheduler` for why):
 
 * *event loop*: :meth:`Session.receive` parses and validates a client message and
   queues a command; it never touches a simulation, so a flood costs no stepping.
@@ -49,10 +49,10 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from server import scene
-from server.outbox import Outbox
-from server.page import ControlValue, Page
-from server.protocol import (
+from adaptlab.server import scene
+from adaptlab.server.outbox import Outbox
+from adaptlab.server.page import ControlValue, Page
+from adaptlab.server.protocol import (
     AckMessage,
     Answer,
     CheckTask,
@@ -79,13 +79,13 @@ from server.protocol import (
     SetSpeed,
     parse_client_message,
 )
-from server.settings import Settings
+from adaptlab.server.settings import Settings
 
 if TYPE_CHECKING:
-    from server.exercise import Exercise
-    from server.lesson import Control, Lesson
-    from server.runfile import RunFile
-    from sim.simulate import Simulation
+    from adaptlab.server.exercise import Exercise
+    from adaptlab.server.lesson import Control, Lesson
+    from adaptlab.server.runfile import RunFile
+    from adaptlab.sim.simulate import Simulation
 
 log = logging.getLogger("adaptlab.session")
 
@@ -525,8 +525,8 @@ class Session:
     # -- restoring a stored run (server/runs.py) ---------------------------------------
     def _loadable(self, run_id: str) -> RunFile | str:
         """*worker* The stored run ``run_id``, or why it cannot be restored here."""
-        from server.runfile import RunFileError
-        from server.runs import MAX_RESTORE_S, load_run
+        from adaptlab.server.runfile import RunFileError
+        from adaptlab.server.runs import MAX_RESTORE_S, load_run
 
         try:
             run = load_run(self.settings, run_id)
@@ -592,7 +592,7 @@ class Session:
     def _restore_slice(self, now: float, out: list[ServerMessage]) -> None:
         """*worker* Re-run the restore for at most its share of one tick; finish it when
         the run's end (or a divergence) is reached."""
-        from server.grading import set_parameter
+        from adaptlab.server.grading import set_parameter
 
         job = self.restoring
         assert job is not None

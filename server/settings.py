@@ -2,7 +2,7 @@
 
 Every field can be set as ``ADAPTLAB_<FIELD>`` (e.g. ``ADAPTLAB_FRAME_HZ=60``) or passed
 to :class:`Settings` directly; nothing here is created at import time, so tests build
-their own ``Settings(...)`` and hand it to :func:`server.app.create_app`.
+their own ``Settings(...)`` and hand it to :func:`adaptlab.server.app.create_app`.
 
 The validators refuse values that would let one browser hurt the others (huge messages,
 unbounded speeds, frame rates the scheduler cannot meet) or that point the static file

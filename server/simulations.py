@@ -7,10 +7,10 @@
 
 from __future__ import annotations
 
-from server.lesson import Lesson
-from server.lesson_file import LessonIssue, line_finder
-from server.systems import SYSTEMS
-from sim.simulate import Simulation
+from adaptlab.server.lesson import Lesson
+from adaptlab.server.lesson_file import LessonIssue, line_finder
+from adaptlab.server.systems import SYSTEMS
+from adaptlab.sim.simulate import Simulation
 
 
 def build_simulations(experiment, names: list[str] | None = None) -> dict[str, Simulation]:
@@ -31,8 +31,8 @@ def check_against_simulations(lesson: Lesson, file: str) -> list[LessonIssue]:
 
     Each issue carries the line of the offending key in ``file`` (when it can be read).
     """
-    from server.check_language import CheckError
-    from server.grading import unit_factor  # server.grading builds on this module
+    from adaptlab.server.check_language import CheckError
+    from adaptlab.server.grading import unit_factor  # server.grading builds on this module
 
     issues: list[LessonIssue] = []
     lines = line_finder(file)

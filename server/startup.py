@@ -14,8 +14,8 @@ import errno
 import socket
 from collections.abc import Mapping
 
-from server.catalogue import LessonEntry
-from server.settings import Settings
+from adaptlab.server.catalogue import LessonEntry
+from adaptlab.server.settings import Settings
 
 ALL_INTERFACES = ("0.0.0.0", "::")
 

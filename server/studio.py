@@ -59,9 +59,9 @@ from urllib.parse import parse_qsl, urlsplit
 import numpy as np
 import yaml
 
-from server.lesson import LessonError, load_lesson, parse_lesson
-from server.simulations import build_simulations
-from sim.simulate import Parameter, ParameterError, Simulation
+from adaptlab.server.lesson import LessonError, load_lesson, parse_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.simulate import Parameter, ParameterError, Simulation
 
 FRAME_HZ = 30.0
 PLOT_WINDOW_S = 10.0
@@ -400,7 +400,7 @@ class Studio:
                  settings: Any = None) -> None:  # fmt: skip
         check_bind_host(host, allow_remote)
         if settings is None:
-            from server.settings import Settings
+            from adaptlab.server.settings import Settings
 
             settings = Settings()
         import viser

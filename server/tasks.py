@@ -1,9 +1,9 @@
 """Classroom exercises in a lesson file: tasks, hints and per-student variants.
 
 A narrative step may carry ``tasks:``; a lesson may declare ``variants:``. This module is
-the *schema* of both (pydantic, like :mod:`server.lesson`); what the server does with
+the *schema* of both (pydantic, like :mod:`adaptlab.server.lesson`); what the server does with
 them (checks on the live run, headless truths, the self-test of ``adaptlab check``) is
-:mod:`server.grading`, and the check expressions are :mod:`server.check_language`.
+:mod:`adaptlab.server.grading`, and the check expressions are :mod:`adaptlab.server.check_language`.
 
 Three kinds of task::
 
@@ -44,12 +44,12 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from server.schema_types import Finite, Name, Strict
+from adaptlab.server.schema_types import Finite, Name, Strict
 
 if TYPE_CHECKING:
-    from server.catalogue import LessonEntry
-    from server.gradebook import GradeColumn
-    from server.lesson import Lesson
+    from adaptlab.server.catalogue import LessonEntry
+    from adaptlab.server.gradebook import GradeColumn
+    from adaptlab.server.lesson import Lesson
 
 Expression = Annotated[str, Field(min_length=1, max_length=2000)]
 Markdown = Annotated[str, Field(max_length=4000)]
@@ -258,7 +258,7 @@ def public_task(task: Task, hints_open: int = 0) -> dict[str, Any]:
 def grade_columns(entries: Iterable[LessonEntry]) -> list[GradeColumn]:
     """Gradebook columns of the valid lessons among catalogue ``entries``: one per task,
     in the catalogue's order (a broken lesson has none; ``adaptlab check`` reports it)."""
-    from server.gradebook import GradeColumn
+    from adaptlab.server.gradebook import GradeColumn
 
     return [
         GradeColumn(entry.id, task.id, f"{entry.id}: {task.id}", float(task.points))
@@ -270,7 +270,7 @@ def grade_columns(entries: Iterable[LessonEntry]) -> list[GradeColumn]:
 
 def lesson_columns(lessons_dir: Path) -> list[GradeColumn]:
     """Gradebook columns of the lessons in ``lessons_dir`` (``adaptlab grades``)."""
-    from server.catalogue import LessonCatalog
+    from adaptlab.server.catalogue import LessonCatalog
 
     return grade_columns(LessonCatalog(lessons_dir).refresh().values())
 

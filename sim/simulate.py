@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.parameters import Spec, Table, VectorLayout, decode, encode
+from adaptlab.sim.parameters import Spec, Table, VectorLayout, decode, encode
 
 
 class ParameterError(ValueError):

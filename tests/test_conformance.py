@@ -21,12 +21,12 @@ import yaml
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from server.lesson import load_lesson, parse_lesson
-from server.simulations import build_simulations
-from server.studio import edited_lesson
-from server.systems import SYSTEMS
-from sim.parameters import Spec
-from sim.simulate import Parameter, ParameterError, Simulation, run
+from adaptlab.server.lesson import load_lesson, parse_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.server.studio import edited_lesson
+from adaptlab.server.systems import SYSTEMS
+from adaptlab.sim.parameters import Spec
+from adaptlab.sim.simulate import Parameter, ParameterError, Simulation, run
 from tests.conftest import LESSONS
 
 SYSTEM_KEYS = sorted(m.model_fields["system"].annotation.__args__[0] for m in SYSTEMS)

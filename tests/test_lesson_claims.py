@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from server.expectations import check_expectations
-from server.lesson import LessonError, load_lesson, parse_lesson
+from adaptlab.server.expectations import check_expectations
+from adaptlab.server.lesson import LessonError, load_lesson, parse_lesson
 from tests.conftest import LESSONS
 
 BUNDLED = sorted(LESSONS.glob("*.yaml"))
@@ -127,8 +127,8 @@ def test_changes_out_of_order_or_after_the_run_are_refused_by_the_schema() -> No
 
 
 def test_the_page_never_receives_the_claims() -> None:
-    from server.page import Page
-    from server.simulations import build_simulations
+    from adaptlab.server.page import Page
+    from adaptlab.server.simulations import build_simulations
 
     lesson = parse_lesson(LESSON + '      - {check: "rms(e[0]) < 12345"}\n')
     sims = build_simulations(lesson.experiment, lesson.runs)

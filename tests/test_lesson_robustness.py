@@ -27,9 +27,9 @@ import yaml
 from hypothesis import HealthCheck, currently_in_test_context, event, given, settings
 from hypothesis import strategies as st
 
-from server.lesson import Lesson, load_lesson, parse_lesson
-from server.lesson_file import MAX_DEPTH, MAX_NODES, MAX_STRING, LessonError, LessonIssue
-from server.simulations import check_against_simulations
+from adaptlab.server.lesson import Lesson, load_lesson, parse_lesson
+from adaptlab.server.lesson_file import MAX_DEPTH, MAX_NODES, MAX_STRING, LessonError, LessonIssue
+from adaptlab.server.simulations import check_against_simulations
 from tests.conftest import LESSONS
 
 BUNDLED = sorted(LESSONS.glob("*.yaml"))

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from server.grading import check_tasks
-from server.lesson import LessonError, load_lesson
-from server.tasks import draw_variant, lesson_tasks
+from adaptlab.server.grading import check_tasks
+from adaptlab.server.lesson import LessonError, load_lesson
+from adaptlab.server.tasks import draw_variant, lesson_tasks
 from tests.conftest import LESSONS
 
 BUNDLED = sorted(LESSONS.glob("*.yaml"))

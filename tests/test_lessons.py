@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.headless import run_headless
-from server.lesson import LessonError, json_schema, load_lesson
-from server.simulations import check_against_simulations
+from adaptlab.server.headless import run_headless
+from adaptlab.server.lesson import LessonError, json_schema, load_lesson
+from adaptlab.server.simulations import check_against_simulations
 from tests.conftest import LESSONS, ROOT
 
 BUNDLED = sorted(LESSONS.glob("*.yaml"))
@@ -130,7 +130,7 @@ def test_checked_in_schema_is_current():
 
 def _cli(*args, cwd=ROOT):
     return subprocess.run(
-        [sys.executable, "-m", "server.cli", *args],
+        [sys.executable, "-m", "adaptlab.server.cli", *args],
         cwd=cwd,
         capture_output=True,
         text=True,

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from server.lesson import load_lesson
-from server.simulations import build_simulations
-from server.studio import Studio, lesson_key_of
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.server.studio import Studio, lesson_key_of
 from tests.conftest import LESSONS
 
 

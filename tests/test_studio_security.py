@@ -27,9 +27,9 @@ from viser import _messages as vm
 from websockets.exceptions import InvalidStatus
 from websockets.typing import Origin, Subprotocol
 
-from server.cli import main
-from server.settings import Settings
-from server.studio import Studio, StudioError, lesson_file_name_problem
+from adaptlab.server.cli import main
+from adaptlab.server.settings import Settings
+from adaptlab.server.studio import Studio, StudioError, lesson_file_name_problem
 from tests.conftest import LESSONS
 
 TOKEN = "t0k3n-for-the-tests-only-0123456789"

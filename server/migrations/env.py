@@ -1,6 +1,6 @@
 """Alembic's entry point for the classroom database.
 
-:meth:`server.database.Database.upgrade` hands over an open connection in
+:meth:`adaptlab.server.database.Database.upgrade` hands over an open connection in
 ``config.attributes["connection"]`` (its transaction, its SQLite pragmas, its lock).
 Without one, e.g. ``alembic -c some.ini upgrade head`` by hand, the URL comes from the
 config's ``sqlalchemy.url``; ``--sql`` (offline) writes the SQL instead of running it.
@@ -13,7 +13,7 @@ from __future__ import annotations
 from alembic import context
 from sqlalchemy.engine import Connection
 
-from server.database import Base, Database, normalize_url
+from adaptlab.server.database import Base, Database, normalize_url
 
 config = context.config
 target_metadata = Base.metadata

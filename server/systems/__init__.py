@@ -15,8 +15,14 @@ from typing import TYPE_CHECKING, Annotated, Any, Union
 
 from pydantic import Field
 
-from server.systems import dd_arm, flexible_link, mobile_manipulator, two_link_arm, unicycle
-from sim.simulate import Simulation
+from adaptlab.server.systems import (
+    dd_arm,
+    flexible_link,
+    mobile_manipulator,
+    two_link_arm,
+    unicycle,
+)
+from adaptlab.sim.simulate import Simulation
 
 #: experiment model -> builder; the model's `system` Literal is the key in lesson files.
 SYSTEMS: dict[type, Callable[[Any, str], Simulation]] = {

@@ -13,9 +13,17 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from server.schema_types import Finite, Name, NonNeg, Strict, TableModel, run_values, table_field
-from sim.references.dd_arm import LOAD_MODES, LoadSchedule, PointToPoint
-from sim.systems.dd_arm import TABLE, TABLES, DDArmSimulation
+from adaptlab.server.schema_types import (
+    Finite,
+    Name,
+    NonNeg,
+    Strict,
+    TableModel,
+    run_values,
+    table_field,
+)
+from adaptlab.sim.references.dd_arm import LOAD_MODES, LoadSchedule, PointToPoint
+from adaptlab.sim.systems.dd_arm import TABLE, TABLES, DDArmSimulation
 
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 CT, FLS, SM, DD = TABLES["ct"], TABLES["fls"], TABLES["smnn"], TABLE

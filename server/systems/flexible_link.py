@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from server.schema_types import (
+from adaptlab.server.schema_types import (
     Finite,
     Name,
     NonNeg,
@@ -22,9 +22,9 @@ from server.schema_types import (
     run_values,
     table_field,
 )
-from sim.controllers.flexible_link_control import GAIN_SETS
-from sim.references import Reference, Sinusoid, Step
-from sim.systems.flexible_link import TABLE, FlexibleLinkSimulation
+from adaptlab.sim.controllers.flexible_link_control import GAIN_SETS
+from adaptlab.sim.references import Reference, Sinusoid, Step
+from adaptlab.sim.systems.flexible_link import TABLE, FlexibleLinkSimulation
 
 FLEX = TABLE  # every default, range and description below comes from the paper's table
 

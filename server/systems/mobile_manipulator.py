@@ -12,8 +12,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field
 
-from server.schema_types import Finite, Name, Strict, TableModel, run_values, table_field
-from sim.systems.mobile_manipulator import TABLE, MobileManipulatorSimulation
+from adaptlab.server.schema_types import Finite, Name, Strict, TableModel, run_values, table_field
+from adaptlab.sim.systems.mobile_manipulator import TABLE, MobileManipulatorSimulation
 
 MM = TABLE
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]

@@ -11,10 +11,18 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from server.schema_types import Name, NonNeg, Strict, TableModel, Vec2, run_values, table_field
-from sim.friction import PARAMETER_NAMES
-from sim.references import NoDisturbance, Reference, Sinusoid, Step, TorquePulse, Waypoints
-from sim.systems.arm_friction import TABLE, ArmFrictionSimulation
+from adaptlab.server.schema_types import (
+    Name,
+    NonNeg,
+    Strict,
+    TableModel,
+    Vec2,
+    run_values,
+    table_field,
+)
+from adaptlab.sim.friction import PARAMETER_NAMES
+from adaptlab.sim.references import NoDisturbance, Reference, Sinusoid, Step, TorquePulse, Waypoints
+from adaptlab.sim.systems.arm_friction import TABLE, ArmFrictionSimulation
 
 ARM = TABLE  # every default, range and description below comes from the paper's table
 

@@ -11,10 +11,18 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from server.schema_types import Finite, Name, Strict, TableModel, Vec2, run_values, table_field
-from sim.references.unicycle import FigureEight
-from sim.simulate import ParameterError
-from sim.systems.unicycle import DT, TABLE, UnicycleSimulation, substeps
+from adaptlab.server.schema_types import (
+    Finite,
+    Name,
+    Strict,
+    TableModel,
+    Vec2,
+    run_values,
+    table_field,
+)
+from adaptlab.sim.references.unicycle import FigureEight
+from adaptlab.sim.simulate import ParameterError
+from adaptlab.sim.systems.unicycle import DT, TABLE, UnicycleSimulation, substeps
 
 UNI = TABLE  # every default, range and description of the table models comes from here
 

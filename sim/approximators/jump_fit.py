@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.approximators.jump_basis import jump_activation_array
+from adaptlab.sim.approximators.jump_basis import jump_activation_array
 
 
 def jump_sine(x: np.ndarray) -> np.ndarray:

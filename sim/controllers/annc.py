@@ -44,7 +44,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.linalg import inv3, matmul
+from adaptlab.sim.linalg import inv3, matmul
 
 N_TASK = 5  # m = 3 ee coordinates + n - m = 2 self-motion coordinates
 N_INPUTS = 28

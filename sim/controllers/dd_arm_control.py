@@ -36,8 +36,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sim.approximators.fuzzy import fls_output, rule_activations
-from sim.plants.dd_arm import rnea
+from adaptlab.sim.approximators.fuzzy import fls_output, rule_activations
+from adaptlab.sim.plants.dd_arm import rnea
 
 N_HIDDEN = 5  # [P] "best results were achieved with j = 5"
 N_INPUT = 3  # [P] position, velocity, position error

@@ -31,8 +31,8 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.approximators.two_layer_nn import sigmoid
-from sim.linalg import frobenius
+from adaptlab.sim.approximators.two_layer_nn import sigmoid
+from adaptlab.sim.linalg import frobenius
 
 N_INPUTS = 5
 N_HIDDEN = 10

@@ -27,8 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sim.approximators.jump_basis import jump_layer
-from sim.approximators.two_layer_nn import hidden_layer, output_layer
+from adaptlab.sim.approximators.jump_basis import jump_layer
+from adaptlab.sim.approximators.two_layer_nn import hidden_layer, output_layer
 
 
 @njit(cache=True)

@@ -37,8 +37,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sim.approximators.rbf import rbf_activations, rbf_output
-from sim.plants.unicycle import drift_and_gain, output_rate, slip_velocity
+from adaptlab.sim.approximators.rbf import rbf_activations, rbf_output
+from adaptlab.sim.plants.unicycle import drift_and_gain, output_rate, slip_velocity
 
 #: The ANSMC's RBF network (SPEC 2) [A]: five Gaussians on z = [u, w] with centres
 #: (0, 0), (0.3, +-0.5), (0.6, +-1.0) [m/s, rad/s] and widths 1.

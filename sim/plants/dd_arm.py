@@ -36,8 +36,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit
 
-from sim.linalg import Z_TO_Y, cross, rotation_y, rotation_z, translation
-from sim.simulate import Body
+from adaptlab.sim.linalg import Z_TO_Y, cross, rotation_y, rotation_z, translation
+from adaptlab.sim.simulate import Body
 
 G0 = 9.81  # [m/s^2] SPEC 0
 PEDESTAL = 0.5  # [m] height of joint 1 above the floor [A]

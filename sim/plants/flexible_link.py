@@ -38,8 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sim.linalg import rotation_z
-from sim.simulate import Body
+from adaptlab.sim.linalg import rotation_z
+from adaptlab.sim.simulate import Body
 
 N_MODES = 3  # the simulation must contain three modes [P]; the controller sees two
 

@@ -37,8 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sim.linalg import Z_TO_Y, cross, matmul, matmul_tn, solve_spd, translation
-from sim.simulate import Body
+from adaptlab.sim.linalg import Z_TO_Y, cross, matmul, matmul_tn, solve_spd, translation
+from adaptlab.sim.simulate import Body
 
 # Joint types of the tree: prismatic along x/y/z (0, 1, 2), revolute about x/y/z (3, 4, 5).
 PX, PY, PZ, RX, RY, RZ = 0, 1, 2, 3, 4, 5

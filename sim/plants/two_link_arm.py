@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sim.linalg import Y_TO_Z, translation
-from sim.simulate import Body
+from adaptlab.sim.linalg import Y_TO_Z, translation
+from adaptlab.sim.simulate import Body
 
 
 @dataclass(frozen=True)

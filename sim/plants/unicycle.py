@@ -42,8 +42,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sim.linalg import Z_TO_Y, rotation_z, translation
-from sim.simulate import Body
+from adaptlab.sim.linalg import Z_TO_Y, rotation_z, translation
+from adaptlab.sim.simulate import Body
 
 #: Identified parameters theta = [th1 .. th6] of Table 1 [P]; units th1, th2 [s],
 #: th3 [s m/rad^2], th4, th6 [-], th5 [s/m].

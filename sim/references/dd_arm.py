@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.references import Reference
+from adaptlab.sim.references import Reference
 
 LOAD_MODES = ("schedule", "on", "off")  # on the events, always attached, never
 

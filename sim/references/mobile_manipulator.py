@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.references import Disturbance, Reference
+from adaptlab.sim.references import Disturbance, Reference
 
 
 @dataclass

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.references import Reference
+from adaptlab.sim.references import Reference
 
 
 @dataclass

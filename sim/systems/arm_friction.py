@@ -25,13 +25,23 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sim.approximators.jump_basis import BASIS_IDS, MAX_JUMP_NODES, jump_layer_size, jump_slot
-from sim.controllers.filtered_error import add_integral_action, filtered_error
-from sim.controllers.nn_friction import nn_control, nn_input
-from sim.friction import MODEL_IDS, PARAMETER_NAMES, friction_magnitude, set_valued_velocity_update
-from sim.linalg import frobenius
-from sim.parameters import Spec, Table, VectorLayout
-from sim.plants.two_link_arm import (
+from adaptlab.sim.approximators.jump_basis import (
+    BASIS_IDS,
+    MAX_JUMP_NODES,
+    jump_layer_size,
+    jump_slot,
+)
+from adaptlab.sim.controllers.filtered_error import add_integral_action, filtered_error
+from adaptlab.sim.controllers.nn_friction import nn_control, nn_input
+from adaptlab.sim.friction import (
+    MODEL_IDS,
+    PARAMETER_NAMES,
+    friction_magnitude,
+    set_valued_velocity_update,
+)
+from adaptlab.sim.linalg import frobenius
+from adaptlab.sim.parameters import Spec, Table, VectorLayout
+from adaptlab.sim.plants.two_link_arm import (
     ArmView,
     TwoLinkArmParams,
     arm_bodies,
@@ -39,8 +49,8 @@ from sim.plants.two_link_arm import (
     gravity,
     mass_matrix,
 )
-from sim.references import Disturbance, NoDisturbance, Reference, Step
-from sim.simulate import (
+from adaptlab.sim.references import Disturbance, NoDisturbance, Reference, Step
+from adaptlab.sim.simulate import (
     NONFINITE,
     OK,
     TOO_FAST,

@@ -12,14 +12,14 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from sim.approximators.jump_basis import BASIS_IDS, jump_layer_size, jump_slot
-from sim.friction import (
+from adaptlab.sim.approximators.jump_basis import BASIS_IDS, jump_layer_size, jump_slot
+from adaptlab.sim.friction import (
     MODEL_IDS,
     FrictionWorkspace,
     friction_magnitude,
     set_valued_velocity_update,
 )
-from sim.systems.arm_friction import ArmFrictionSimulation
+from adaptlab.sim.systems.arm_friction import ArmFrictionSimulation
 
 
 def _terms(p, q, v):

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sim.approximators.fuzzy import N_RULES, RULES, RULES_PER_JOINT
-from sim.controllers.dd_arm_control import (
+from adaptlab.sim.approximators.fuzzy import N_RULES, RULES, RULES_PER_JOINT
+from adaptlab.sim.controllers.dd_arm_control import (
     N_HIDDEN,
     N_INPUT,
     computed_torque,
@@ -38,10 +38,10 @@ from sim.controllers.dd_arm_control import (
     max_abs_weight,
     smnn_joint,
 )
-from sim.friction import COULOMB_VISCOUS, friction_magnitude, set_valued_velocity_update
-from sim.linalg import solve_spd3
-from sim.parameters import VectorLayout
-from sim.plants.dd_arm import (
+from adaptlab.sim.friction import COULOMB_VISCOUS, friction_magnitude, set_valued_velocity_update
+from adaptlab.sim.linalg import solve_spd3
+from adaptlab.sim.parameters import VectorLayout
+from adaptlab.sim.plants.dd_arm import (
     N_WORK,
     DDArmParams,
     arm_bodies,
@@ -52,8 +52,8 @@ from sim.plants.dd_arm import (
     tip_line,
     tip_position,
 )
-from sim.references.dd_arm import LoadSchedule, PointToPoint
-from sim.simulate import (
+from adaptlab.sim.references.dd_arm import LoadSchedule, PointToPoint
+from adaptlab.sim.simulate import (
     NONFINITE,
     OK,
     TOO_FAST,
@@ -63,7 +63,7 @@ from sim.simulate import (
     Simulation,
     signal_columns,
 )
-from sim.systems.dd_arm_parameters import KINDS, RESOLVER_STEP, TABLE, TABLES
+from adaptlab.sim.systems.dd_arm_parameters import KINDS, RESOLVER_STEP, TABLE, TABLES
 
 # The kernel's parameter vector: these specs in this order, then three fixed parts.
 LAYOUT = VectorLayout(TABLE, [

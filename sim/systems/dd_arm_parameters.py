@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from sim.parameters import Spec, Table
-from sim.plants.dd_arm import DDArmParams
-from sim.references.dd_arm import LOAD_MODES
+from adaptlab.sim.parameters import Spec, Table
+from adaptlab.sim.plants.dd_arm import DDArmParams
+from adaptlab.sim.references.dd_arm import LOAD_MODES
 
 KINDS = {"ct": 0, "fls": 1, "smnn": 2}
 RESOLVER_STEP = 2.0 * np.pi / 2**16  # [rad] 16-bit resolver [A]

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sim.controllers.flexible_link_control import (
+from adaptlab.sim.controllers.flexible_link_control import (
     CS_HHAT,
     CS_NV,
     CS_NW,
@@ -57,8 +57,8 @@ from sim.controllers.flexible_link_control import (
     control_sample,
     slopes,
 )
-from sim.parameters import Spec, Table, VectorLayout
-from sim.plants.flexible_link import (
+from adaptlab.sim.parameters import Spec, Table, VectorLayout
+from adaptlab.sim.plants.flexible_link import (
     FlexibleLinkParams,
     LinkView,
     hub_friction,
@@ -66,8 +66,8 @@ from sim.plants.flexible_link import (
     rk4_step,
     system_matrices,
 )
-from sim.references import Reference, Sinusoid
-from sim.simulate import (
+from adaptlab.sim.references import Reference, Sinusoid
+from adaptlab.sim.simulate import (
     BENDING,
     NONFINITE,
     OK,

@@ -45,11 +45,11 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sim.controllers import annc
-from sim.controllers.annc import N_INPUTS, N_TASK
-from sim.linalg import frobenius
-from sim.parameters import Spec, Table, VectorLayout
-from sim.plants.mobile_manipulator import (
+from adaptlab.sim.controllers import annc
+from adaptlab.sim.controllers.annc import N_INPUTS, N_TASK
+from adaptlab.sim.linalg import frobenius
+from adaptlab.sim.parameters import Spec, Table, VectorLayout
+from adaptlab.sim.plants.mobile_manipulator import (
     N_JOINTS,
     ZETA0,
     MobileManipulatorParams,
@@ -64,8 +64,8 @@ from sim.plants.mobile_manipulator import (
     spatial_inertias,
     task_jacobian,
 )
-from sim.references.mobile_manipulator import EndEffectorForce, HelixReference
-from sim.simulate import (
+from adaptlab.sim.references.mobile_manipulator import EndEffectorForce, HelixReference
+from adaptlab.sim.simulate import (
     LOST,
     NONFINITE,
     OK,

@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sim.approximators.rbf import rbf_adapt
-from sim.controllers.unicycle_control import (
+from adaptlab.sim.approximators.rbf import rbf_adapt
+from adaptlab.sim.controllers.unicycle_control import (
     N_RBF,
     RBF_CENTRES,
     RBF_WIDTHS,
@@ -43,9 +43,9 @@ from sim.controllers.unicycle_control import (
     sliding_surface,
     tracking_error,
 )
-from sim.linalg import stacked_norm
-from sim.parameters import Spec, Table, VectorLayout
-from sim.plants.unicycle import (
+from adaptlab.sim.linalg import stacked_norm
+from adaptlab.sim.parameters import Spec, Table, VectorLayout
+from adaptlab.sim.plants.unicycle import (
     A_POI,
     KAPPA_LAT,
     KAPPA_S,
@@ -59,8 +59,8 @@ from sim.plants.unicycle import (
     unicycle_bodies,
     unicycle_poses,
 )
-from sim.references.unicycle import FigureEight
-from sim.simulate import (
+from adaptlab.sim.references.unicycle import FigureEight
+from adaptlab.sim.simulate import (
     LOST,
     NONFINITE,
     OK,

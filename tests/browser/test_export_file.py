@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.export import export_html
-from server.lesson import load_lesson
-from server.lesson_file import read_file
-from server.runfile import record
+from adaptlab.server.export import export_html
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.lesson_file import read_file
+from adaptlab.server.runfile import record
 from tests.browser.test_lesson_page import CHROMIUM, CHROMIUM_ARGS, playwright_sync
 from tests.conftest import LESSONS
 

@@ -2,7 +2,7 @@
 
 Debian's chromium (``/usr/bin/chromium``) is driven by Playwright's sync API; no
 browser is ever downloaded. The server is started here, on loopback, on a free port,
-exactly as a teacher would start it (``python -m server.cli serve ...``).
+exactly as a teacher would start it (``python -m adaptlab.server.cli serve ...``).
 
 What is checked is what a student would notice: the catalogue lists the lessons, the
 3D view draws a moving robot, plot samples stream in, moving the jump-nodes control
@@ -69,7 +69,7 @@ def _get_json(url: str, timeout: float = 5.0):
 
 
 class Server:
-    """``python -m server.cli serve`` as a subprocess on 127.0.0.1:port, on ``lessons``
+    """``python -m adaptlab.server.cli serve`` as a subprocess on 127.0.0.1:port, on ``lessons``
     (default the bundled ones), with ``data`` as its data directory when given and
     ``env`` added to (a None value: removed from) its environment. Restartable on the
     same port; ``kill`` is a SIGKILL (a crash)."""
@@ -89,7 +89,7 @@ class Server:
         self.log = Path(tempfile.gettempdir()) / f"adaptlab-browser-server-{self.port}.log"
 
     def start(self) -> Server:
-        cmd = [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1",
+        cmd = [sys.executable, "-m", "adaptlab.server.cli", "serve", "--host", "127.0.0.1",
                "--port", str(self.port), "--lessons", str(self.lessons)]  # fmt: skip
         env = dict(os.environ)
         if self.data is not None:

@@ -234,8 +234,8 @@ def test_hover_reads_values_and_a_zoom_stays_put_until_double_click(
 def _reference(lessons_dir: Path, until: float) -> dict[str, dict[str, float]]:
     """The server's own run of the test lesson to ``until`` [s]: each metric per run,
     in the metric's unit, from every 1 kHz step (the page sees 100 Hz samples)."""
-    from server.headless import run_headless
-    from server.lesson import load_lesson
+    from adaptlab.server.headless import run_headless
+    from adaptlab.server.lesson import load_lesson
 
     lesson = load_lesson(lessons_dir / f"{LESSON_ID}.yaml")
     dt = lesson.experiment.dt

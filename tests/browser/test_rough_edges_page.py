@@ -1,7 +1,7 @@
 """The rough edges in a real browser: a mistyped lesson address, a lesson file with an
 error, and the catalogue's paper headings and lesson order.
 
-A server of its own (``python -m server.cli serve``, as a teacher starts it) serves a
+A server of its own (``python -m adaptlab.server.cli serve``, as a teacher starts it) serves a
 temporary lessons directory: three copies of the server tests' fixture lesson under
 papers 000 and 004, in an order their ``order`` keys set, and one lesson of paper 003
 with an unknown key. Debian's chromium (never a downloaded browser) is driven by the

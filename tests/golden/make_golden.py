@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from server.headless import run_headless
-from server.lesson import load_lesson
+from adaptlab.server.headless import run_headless
+from adaptlab.server.lesson import load_lesson
 
 HERE = Path(__file__).resolve().parent
 LESSONS = HERE.parents[1] / "lessons"

@@ -18,7 +18,7 @@ import pytest
 from fastapi.testclient import TestClient
 from starlette.testclient import WebSocketTestSession
 
-from server.app import create_app
+from adaptlab.server.app import create_app
 from tests.server.support import FIXTURE_LESSON, LESSON_ID, make_settings
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import uvicorn
 
-from server.settings import Settings
+from adaptlab.server.settings import Settings
 
 FIXTURE_LESSON = Path(__file__).parent / "lessons" / "arm_test.yaml"
 """A lesson written for these tests: every widget kind, three runs, e-modification off."""

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from server.app import create_app
+from adaptlab.server.app import create_app
 from tests.server.support import make_settings
 
 LESSONS = Path(__file__).resolve().parents[2] / "lessons"

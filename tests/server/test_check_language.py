@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from server.check_language import (
+from adaptlab.server.check_language import (
     MAX_LENGTH,
     Check,
     CheckError,

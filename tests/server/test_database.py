@@ -25,8 +25,8 @@ from alembic.migration import MigrationContext
 from alembic.script import ScriptDirectory
 from sqlalchemy import inspect
 
-from server import gradebook
-from server.database import (
+from adaptlab.server import gradebook
+from adaptlab.server.database import (
     MIGRATIONS_DIR,
     AttemptRecord,
     Base,
@@ -37,7 +37,7 @@ from server.database import (
     default_url,
     lesson_hash,
 )
-from server.gradebook import GradeColumn, add_classroom_commands, grades_csv, run_grades
+from adaptlab.server.gradebook import GradeColumn, add_classroom_commands, grades_csv, run_grades
 from tests.server.postgres import create_database, postgres_url  # noqa: F401 (a fixture)
 
 HASH = lesson_hash("title: Step response\n")
@@ -480,9 +480,9 @@ def test_cli_grades(
         seen.append(lessons_dir)
         return COLUMNS[:1]
 
-    tasks = types.ModuleType("server.tasks")
+    tasks = types.ModuleType("adaptlab.server.tasks")
     tasks.lesson_columns = lesson_columns  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "server.tasks", tasks)
+    monkeypatch.setitem(sys.modules, "adaptlab.server.tasks", tasks)
     assert run(["grades", "--lessons", str(tmp_path), "--database", db_url]) == 0
     assert seen == [tmp_path]
     printed = list(csv.reader(io.StringIO(capsys.readouterr().out)))

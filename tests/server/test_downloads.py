@@ -24,11 +24,11 @@ import pytest
 from fastapi.testclient import TestClient
 from websockets.sync.client import connect
 
-from server.app import create_app
-from server.headless import SampledRun
-from server.lesson import load_lesson
-from server.protocol import finite_json
-from server.settings import Settings
+from adaptlab.server.app import create_app
+from adaptlab.server.headless import SampledRun
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.protocol import finite_json
+from adaptlab.server.settings import Settings
 from tests.conftest import LESSONS
 from tests.server.support import FIXTURE_LESSON, LESSON_ID, make_settings, serve_on_loopback
 

@@ -17,11 +17,11 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from server.app import create_app
-from server.database import Database, default_url
-from server.grading import replay_goal
-from server.lesson import load_lesson
-from server.tasks import GoalTask, lesson_tasks
+from adaptlab.server.app import create_app
+from adaptlab.server.database import Database, default_url
+from adaptlab.server.grading import replay_goal
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.tasks import GoalTask, lesson_tasks
 from tests.conftest import LESSONS
 from tests.server.support import make_settings
 
@@ -239,7 +239,7 @@ def test_a_bad_name_or_class_is_refused_with_a_message(client):
 
 
 def test_an_instructor_opens_a_goal_attempt_as_a_run(client, connect, tmp_path, lessons_dir):
-    from server.runfile import parse_run_file
+    from adaptlab.server.runfile import parse_run_file
 
     join(client, "Ada")
     socket = connect(client, LESSON_ID)

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.cli import main
-from server.export import (
+from adaptlab.server.cli import main
+from adaptlab.server.export import (
     CSP,
     MAX_ROUTE_SECONDS,
     PLOT_HZ,
@@ -23,9 +23,9 @@ from server.export import (
     export_html,
     record_frames,
 )
-from server.lesson import load_lesson
-from server.lesson_file import read_file
-from server.runfile import RunFile, record, replay
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.lesson_file import read_file
+from adaptlab.server.runfile import RunFile, record, replay
 from tests.conftest import LESSONS
 
 LESSON = LESSONS / "p000_jump_nodes.yaml"
@@ -177,7 +177,7 @@ def test_cli_refuses_an_unknown_suffix_and_a_bad_run_file(run: RunFile, tmp_path
 
 def test_text_that_would_close_a_script_stays_inside_it(run: RunFile) -> None:
     """A lesson text with ``</script>`` or ``<!--`` cannot end the page's data early."""
-    from server.export import _json_safe
+    from adaptlab.server.export import _json_safe
 
     hostile = {"text": "</script><script>alert(1)</script><!--", "x": np.array([1.5, -2e-7])}
     text = _json_safe(compact_json(hostile))

@@ -18,10 +18,10 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 from websockets.typing import Origin
 
-from server.app import create_app
-from server.protocol import MAX_JSON_DEPTH, ProtocolError, parse_client_message, too_deep
-from server.security import CONTENT_SECURITY_POLICY, origin_allowed
-from server.settings import Settings
+from adaptlab.server.app import create_app
+from adaptlab.server.protocol import MAX_JSON_DEPTH, ProtocolError, parse_client_message, too_deep
+from adaptlab.server.security import CONTENT_SECURITY_POLICY, origin_allowed
+from adaptlab.server.settings import Settings
 from tests.server.support import LESSON_ID, make_settings, serve_on_loopback
 
 EXPECTED_HEADERS = {

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.check_language import Namespace, SignalInfo, compile_check
-from server.grading import RunData
-from server.history import History
-from server.lesson import load_lesson
-from server.simulations import build_simulations
+from adaptlab.server.check_language import Namespace, SignalInfo, compile_check
+from adaptlab.server.grading import RunData
+from adaptlab.server.history import History
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
 from tests.conftest import LESSONS
 
 

@@ -12,9 +12,9 @@ import numpy as np
 import orjson
 import pytest
 
-from server.lesson import load_lesson
-from server.simulations import build_simulations
-from sim.simulate import run
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.simulate import run
 from tests.server.support import FIXTURE_LESSON, LESSON_ID
 
 REPO = Path(__file__).resolve().parents[2]
@@ -36,8 +36,8 @@ def test_catalogue_lists_every_lesson_with_its_title(make_client) -> None:
 def test_bundled_lessons_are_listed_by_file_stem() -> None:
     from fastapi.testclient import TestClient
 
-    from server.app import create_app
-    from server.settings import Settings
+    from adaptlab.server.app import create_app
+    from adaptlab.server.settings import Settings
 
     stems = sorted(p.stem for p in (REPO / "lessons").glob("*.yaml"))
     with TestClient(create_app(Settings())) as client:

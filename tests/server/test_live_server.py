@@ -15,7 +15,7 @@ import orjson
 import pytest
 from websockets.sync.client import connect
 
-from server.app import create_app
+from adaptlab.server.app import create_app
 from tests.server.support import LESSON_ID, make_settings, serve_on_loopback
 
 

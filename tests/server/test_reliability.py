@@ -1,6 +1,6 @@
 """A curious class against a real server: one student can never disturb another.
 
-The server runs as its own process (``python -m server.cli serve``, one worker), so the
+The server runs as its own process (``python -m adaptlab.server.cli serve``, one worker), so the
 probes in this process cost it nothing; each probe client binds its own loopback address
 (127.0.0.0/8), so the per-client limits see distinct computers. A *bystander* session
 plays the test lesson meanwhile, and must keep >= 29 frames/s and >= 0.95x real time.
@@ -59,7 +59,7 @@ def server(tmp_path_factory) -> Iterator[tuple[str, int]]:
     log = tmp_path_factory.mktemp("log") / "server.log"
     with open(log, "wb") as out:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "serve", "--port", str(port)],
+            [sys.executable, "-m", "adaptlab.server.cli", "serve", "--port", str(port)],
             cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT,
         )  # fmt: skip
     deadline = time.monotonic() + 120

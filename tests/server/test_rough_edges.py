@@ -15,10 +15,10 @@ import sys
 import time
 from pathlib import Path
 
-from server.catalogue import LessonCatalog, papers_with_lessons
-from server.papers import PAPERS
-from server.settings import Settings
-from server.startup import browser_url, startup_lines
+from adaptlab.server.catalogue import LessonCatalog, papers_with_lessons
+from adaptlab.server.papers import PAPERS
+from adaptlab.server.settings import Settings
+from adaptlab.server.startup import browser_url, startup_lines
 from tests.server.support import FIXTURE_LESSON
 
 ADAPTLAB = str(Path(sys.executable).parent / "adaptlab")

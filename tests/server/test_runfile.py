@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.grading import prepare, set_control
-from server.lesson import Control, load_lesson
-from server.runfile import MAX_EVENTS, RunFileError, parse_run_file, record, replay
+from adaptlab.server.grading import prepare, set_control
+from adaptlab.server.lesson import Control, load_lesson
+from adaptlab.server.runfile import MAX_EVENTS, RunFileError, parse_run_file, record, replay
 from tests.conftest import LESSONS
 
 BUNDLED = sorted(LESSONS.glob("*.yaml"))
@@ -167,7 +167,7 @@ def test_not_json_or_nan_is_refused() -> None:
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "server.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "adaptlab.server.cli", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300,
                           env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})  # fmt: skip
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server import runs
-from server.lesson import load_lesson
-from server.runfile import MAX_FILE_BYTES, record, replay
+from adaptlab.server import runs
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.runfile import MAX_FILE_BYTES, record, replay
 from tests.server.support import FIXTURE_LESSON, LESSON_ID
 
 TEXT = FIXTURE_LESSON.read_text(encoding="utf-8")
@@ -31,7 +31,7 @@ def run_text(text: str = TEXT, lesson_id: str = LESSON_ID, until: float = UNTIL)
 
 
 def load_lesson_text(text: str):
-    from server.lesson import parse_lesson
+    from adaptlab.server.lesson import parse_lesson
 
     return parse_lesson(text, "<test>")
 
@@ -116,7 +116,7 @@ def test_a_body_over_the_limit_is_413_before_it_is_read(client) -> None:
 
 
 def test_a_flood_is_429_and_the_store_keeps_the_newest(client, tmp_path) -> None:
-    from server.app import create_app
+    from adaptlab.server.app import create_app
 
     settings = client.app.state.settings.model_copy(
         update={"max_stored_runs": 2, "runs_per_minute": 4})

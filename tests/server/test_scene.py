@@ -13,11 +13,11 @@ import math
 import numpy as np
 import pytest
 
-from server import scene
-from server.lesson import load_lesson
-from server.page import RUN_COLORS, Page
-from server.simulations import build_simulations
-from sim.simulate import Body
+from adaptlab.server import scene
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.page import RUN_COLORS, Page
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.simulate import Body
 from tests.conftest import LESSONS
 
 LINK = Body("link", "box", (1.0, 0.1, 0.1), 0x3B82F6)

@@ -2,9 +2,9 @@
 
 import json
 
-from server import scene
-from server.lesson import load_lesson
-from server.simulations import build_simulations
+from adaptlab.server import scene
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
 from tests.conftest import LESSONS
 
 

@@ -11,9 +11,9 @@ import orjson
 import pytest
 from pydantic import ValidationError
 
-from server.outbox import Outbox
-from server.page import plotted_signal_names
-from server.protocol import (
+from adaptlab.server.outbox import Outbox
+from adaptlab.server.page import plotted_signal_names
+from adaptlab.server.protocol import (
     NonFiniteError,
     Pause,
     Play,
@@ -25,9 +25,9 @@ from server.protocol import (
     encode,
     parse_client_message,
 )
-from server.scene import GHOST_OPACITY, column_major, scene_commands
-from server.settings import Settings
-from sim.simulate import Body
+from adaptlab.server.scene import GHOST_OPACITY, column_major, scene_commands
+from adaptlab.server.settings import Settings
+from adaptlab.sim.simulate import Body
 
 # -- settings ---------------------------------------------------------------------------
 
@@ -259,7 +259,7 @@ def test_a_new_scene_drops_the_frame_of_the_old_timeline() -> None:
 
 
 def test_fair_shares_keep_cheap_sessions_whole_and_slow_the_costly_first():
-    from server.scheduler import fair_shares
+    from adaptlab.server.scheduler import fair_shares
 
     assert fair_shares({"a": 1.0, "b": 2.0}, 10.0) == {"a": 1.0, "b": 1.0}
     shares = fair_shares({"cheap": 1.0, "also": 1.0, "costly": 10.0}, 6.0)
@@ -272,7 +272,7 @@ def test_fair_shares_keep_cheap_sessions_whole_and_slow_the_costly_first():
 def test_the_commands_of_one_tick_are_merged():
     from types import SimpleNamespace
 
-    from server.session import _Command, merged
+    from adaptlab.server.session import _Command, merged
 
     kv, ki = SimpleNamespace(id="kv"), SimpleNamespace(id="ki")
     commands = [
@@ -290,7 +290,7 @@ def test_the_commands_of_one_tick_are_merged():
 def test_an_outbox_holds_one_scene_one_ack_per_control_and_few_errors():
     import asyncio
 
-    from server.outbox import Outbox
+    from adaptlab.server.outbox import Outbox
 
     async def scenario():
         box = Outbox(10, max_control=50, max_errors=3)
@@ -316,9 +316,9 @@ def test_an_outbox_holds_one_scene_one_ack_per_control_and_few_errors():
 
 
 def test_divergence_advice_names_only_the_controls_the_student_moved():
-    from server.lesson import load_lesson
-    from server.page import Page
-    from server.simulations import build_simulations
+    from adaptlab.server.lesson import load_lesson
+    from adaptlab.server.page import Page
+    from adaptlab.server.simulations import build_simulations
     from tests.conftest import LESSONS
 
     lesson = load_lesson(LESSONS / "p000_jump_nodes.yaml")

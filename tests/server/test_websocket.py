@@ -9,9 +9,9 @@ import weakref
 import numpy as np
 import pytest
 
-from server.lesson import load_lesson
-from server.simulations import build_simulations
-from sim.simulate import run
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.simulate import run
 from tests.server.support import FIXTURE_LESSON, LESSON_ID
 
 RUNS = ["augmented_nn", "standard_nn", "pd"]

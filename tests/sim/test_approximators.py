@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.approximators.jump_basis import (
+from adaptlab.sim.approximators.jump_basis import (
     BASIS_IDS,
     MAX_JUMP_NODES,
     jump_activation,
@@ -13,8 +13,8 @@ from sim.approximators.jump_basis import (
     jump_layer_size,
     jump_slot,
 )
-from sim.approximators.jump_fit import paper_experiment
-from sim.approximators.two_layer_nn import param_jacobian, predict
+from adaptlab.sim.approximators.jump_fit import paper_experiment
+from adaptlab.sim.approximators.two_layer_nn import param_jacobian, predict
 
 
 @pytest.mark.parametrize("kind", list(BASIS_IDS))

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sim.simulate import run
-from sim.systems.arm_friction import ArmFrictionSimulation
-from sim.systems.arm_friction_numpy import run_numpy_loop
+from adaptlab.sim.simulate import run
+from adaptlab.sim.systems.arm_friction import ArmFrictionSimulation
+from adaptlab.sim.systems.arm_friction_numpy import run_numpy_loop
 
 
 @pytest.mark.parametrize("kind,nodes", [("pd", 0), ("nn", 0), ("nn", 3)])

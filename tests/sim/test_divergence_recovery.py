@@ -28,9 +28,9 @@ import numpy as np
 import pytest
 import yaml
 
-from server.lesson import load_lesson, parse_lesson
-from server.simulations import build_simulations
-from sim.simulate import (
+from adaptlab.server.lesson import load_lesson, parse_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.simulate import (
     BENDING,
     NONFINITE,
     SINGULAR,

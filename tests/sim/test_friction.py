@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from sim.friction import (
+from adaptlab.sim.friction import (
     MODEL_IDS,
     PARAMETER_NAMES,
     FrictionWorkspace,
     friction_magnitude,
     set_valued_velocity_update,
 )
-from sim.simulate import run
-from sim.systems.arm_friction import TABLE, ArmFrictionSimulation
+from adaptlab.sim.simulate import run
+from adaptlab.sim.systems.arm_friction import TABLE, ArmFrictionSimulation
 
 
 def test_magnitudes_of_the_paper_model():

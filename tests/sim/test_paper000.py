@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from server.headless import run_headless, summarize
-from server.lesson import load_lesson
-from server.simulations import build_simulations
-from sim.simulate import ParameterError, run
-from sim.systems.arm_friction import ArmFrictionSimulation
+from adaptlab.server.headless import run_headless, summarize
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.simulate import ParameterError, run
+from adaptlab.sim.systems.arm_friction import ArmFrictionSimulation
 
 SEEDS = range(10)
 

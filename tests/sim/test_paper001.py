@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sim.plants.unicycle import (
+from adaptlab.sim.plants.unicycle import (
     A_POI,
     ROBOTS,
     U_MAX,
@@ -24,9 +24,9 @@ from sim.plants.unicycle import (
     rk4_step,
     unicycle_derivative,
 )
-from sim.references.unicycle import FigureEight
-from sim.simulate import WEIGHTS, ParameterError, run
-from sim.systems.unicycle import UnicycleSimulation
+from adaptlab.sim.references.unicycle import FigureEight
+from adaptlab.sim.simulate import WEIGHTS, ParameterError, run
+from adaptlab.sim.systems.unicycle import UnicycleSimulation
 
 T_RUN = 150.0  # [s] Figs. 5-6 span 0-150 s
 DT, TS = 0.01, 0.1

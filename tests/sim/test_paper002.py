@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from server.lesson import load_lesson
-from server.simulations import build_simulations
-from sim.plants.flexible_link import (
+from adaptlab.server.lesson import load_lesson
+from adaptlab.server.simulations import build_simulations
+from adaptlab.sim.plants.flexible_link import (
     FlexibleLinkParams,
     cantilever_roots,
     dynamics,
@@ -22,9 +22,9 @@ from sim.plants.flexible_link import (
     rk4_step,
     system_matrices,
 )
-from sim.references import Step
-from sim.simulate import ParameterError, run
-from sim.systems.flexible_link import TABLE, FlexibleLinkSimulation
+from adaptlab.sim.references import Step
+from adaptlab.sim.simulate import ParameterError, run
+from adaptlab.sim.systems.flexible_link import TABLE, FlexibleLinkSimulation
 
 REF_RMS = 0.05 / math.sqrt(2)  # RMS of q_d = 0.05 sin(pi t) [rad]
 STEP = Step(np.array([0.05]), np.zeros(1), 0.5)

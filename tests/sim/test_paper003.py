@@ -14,10 +14,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.approximators.fuzzy import RULES, RULES_PER_JOINT, rule_activations
-from sim.plants.dd_arm import DDArmParams, build_model, dynamics_terms, frames, tip_position
-from sim.simulate import run
-from sim.systems.dd_arm import TABLE, DDArmSimulation
+from adaptlab.sim.approximators.fuzzy import RULES, RULES_PER_JOINT, rule_activations
+from adaptlab.sim.plants.dd_arm import (
+    DDArmParams,
+    build_model,
+    dynamics_terms,
+    frames,
+    tip_position,
+)
+from adaptlab.sim.simulate import run
+from adaptlab.sim.systems.dd_arm import TABLE, DDArmSimulation
 
 SEEDS = tuple(range(8))
 TORQUE_LIMIT = np.array(TABLE.default("plant.torque_limit"))

@@ -5,8 +5,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.controllers.annc import initial_null_basis, null_basis_update, procrustes_null_basis
-from sim.plants.mobile_manipulator import (
+from adaptlab.sim.controllers.annc import (
+    initial_null_basis,
+    null_basis_update,
+    procrustes_null_basis,
+)
+from adaptlab.sim.plants.mobile_manipulator import (
     ZETA0,
     MobileManipulatorParams,
     build_model,
@@ -17,8 +21,8 @@ from sim.plants.mobile_manipulator import (
     s_bar_dot_qdot,
     spatial_inertias,
 )
-from sim.simulate import run
-from sim.systems.mobile_manipulator import MobileManipulatorSimulation
+from adaptlab.sim.simulate import run
+from adaptlab.sim.systems.mobile_manipulator import MobileManipulatorSimulation
 
 P = MobileManipulatorParams()
 NORMALISED = {"controller.inputs": "normalised", "controller.Gamma": 1.0}  # [A] SPEC 5(d)

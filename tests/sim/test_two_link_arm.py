@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.plants.two_link_arm import TwoLinkArmParams, build_model, dynamics_terms
+from adaptlab.sim.plants.two_link_arm import TwoLinkArmParams, build_model, dynamics_terms
 
 PARAMS = TwoLinkArmParams()
 RNG = np.random.default_rng(1234)
