@@ -28,7 +28,7 @@ WORKDIR /app
 COPY package.json package-lock.json /app/
 RUN npm ci --omit=dev --no-audit --no-fund --loglevel=error
 
-COPY pyproject.toml README.md /app/
+COPY pyproject.toml setup.py MANIFEST.in README.md LICENSE /app/
 COPY adaptlab /app/adaptlab
 COPY sim /app/sim
 COPY server /app/server

@@ -342,15 +342,16 @@ def run_server(
     broken ones) and the address to open (server/startup.py).
 
     Raises PortUnavailableError, before any lesson is loaded, when the port is taken
-    (its message says how to pick another), and pydantic's ValidationError for invalid
-    settings.
+    (its message says how to pick another), MissingAssetsError when the pages or browser
+    libraries are not installed (it names them), and pydantic's ValidationError for
+    invalid settings.
     """
     import os
     import secrets
 
     import uvicorn
 
-    from adaptlab.server.startup import check_port, startup_lines
+    from adaptlab.server.startup import check_assets, check_port, startup_lines
 
     overrides: dict[str, Any] = {}
     if host is not None:
@@ -364,6 +365,7 @@ def run_server(
         os.environ["ADAPTLAB_INSTRUCTOR_TOKEN"] = secrets.token_urlsafe(24)
     settings = Settings(**overrides)  # validates before anything starts
     check_port(settings.host, settings.port)
+    check_assets(settings)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     # One worker: the app's own catalogue is counted (and keeps the loaded lessons).
     app = create_app(settings) if settings.workers == 1 else None

@@ -28,7 +28,7 @@ import math
 import sys
 from pathlib import Path
 
-DEFAULT_LESSONS = Path(__file__).resolve().parents[1] / "lessons"
+from adaptlab.server.settings import BUNDLED_LESSONS
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,6 +104,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_approx)
 
+    p = sub.add_parser("lessons", help="the bundled lessons: copy them to edit your own")
+    lessons_sub = p.add_subparsers(dest="lessons_command", required=True)
+    q = lessons_sub.add_parser("init", help="copy the bundled lessons into DIR")
+    q.add_argument("dir", type=Path)
+    q.add_argument("--force", action="store_true",
+                   help="overwrite lesson files of the same name already in DIR")
+    q.set_defaults(func=_lessons_init)
+
     p = sub.add_parser("schema", help="regenerate lessons/lesson.schema.json")
     p.set_defaults(func=_schema)
 
@@ -123,15 +131,39 @@ def main(argv: list[str] | None = None) -> int:
     return int(args.func(args))
 
 
+def _lessons_init(args) -> int:
+    """Copy every bundled lesson (and the lesson schema, for an editor's completion) into
+    ``args.dir``, refusing to overwrite an instructor's file unless ``--force``."""
+    import shutil
+
+    sources = sorted(BUNDLED_LESSONS.glob("*.yaml")) + [BUNDLED_LESSONS / "lesson.schema.json"]
+    target: Path = args.dir
+    if target.exists() and not target.is_dir():
+        print(f"adaptlab lessons init: {target} exists and is not a directory", file=sys.stderr)
+        return 2
+    clashes = [s.name for s in sources if (target / s.name).exists()]
+    if clashes and not args.force:
+        print(f"adaptlab lessons init: {target} already has {', '.join(clashes)}; nothing "
+              "copied (--force overwrites them)", file=sys.stderr)  # fmt: skip
+        return 2
+    target.mkdir(parents=True, exist_ok=True)
+    for source in sources:
+        shutil.copyfile(source, target / source.name)
+    print(f"copied {len(sources) - 1} lessons and lesson.schema.json into {target}\n"
+          f"edit them, check them with `adaptlab check {target}`, and serve them with "
+          f"`adaptlab serve --lessons {target}`")  # fmt: skip
+    return 0
+
+
 def _serve(args) -> int:
     from pydantic import ValidationError
 
     from adaptlab.server.app import run_server
-    from adaptlab.server.startup import PortUnavailableError
+    from adaptlab.server.startup import MissingAssetsError, PortUnavailableError
 
     try:
         run_server(host=args.host, port=args.port, lessons_dir=args.lessons)
-    except PortUnavailableError as exc:
+    except (PortUnavailableError, MissingAssetsError) as exc:
         print(exc, file=sys.stderr)
         return 2
     except ValidationError as exc:
@@ -252,7 +284,7 @@ def _replay(args) -> int:
     if args.until is not None and not (0 < args.until <= 3600):
         print(f"--until: expected seconds in (0, 3600], got {args.until}", file=sys.stderr)
         return 1
-    run = _open_run(args.runfile, args.lessons or DEFAULT_LESSONS)
+    run = _open_run(args.runfile, args.lessons or BUNDLED_LESSONS)
     if run is None:
         return 1
     results = replay(run, args.until)
@@ -269,7 +301,7 @@ def _export(args) -> int:
     if not (0 < args.fps <= 240):
         print(f"--fps: expected frames per second in (0, 240], got {args.fps}", file=sys.stderr)
         return 1
-    run = _open_run(args.runfile, DEFAULT_LESSONS)
+    run = _open_run(args.runfile, BUNDLED_LESSONS)
     if run is None:
         return 1
     try:
@@ -287,7 +319,7 @@ def _check(args) -> int:
     from adaptlab.server.lesson import LessonError, load_lesson
     from adaptlab.server.simulations import check_against_simulations
 
-    paths = args.paths or [DEFAULT_LESSONS]
+    paths = args.paths or [BUNDLED_LESSONS]
     files: list[Path] = []
     for p in paths:
         files.extend(sorted(p.glob("*.yaml")) if p.is_dir() else [p])

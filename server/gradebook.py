@@ -49,8 +49,8 @@ from pathlib import Path
 from typing import Final
 
 from adaptlab.server.database import Database, database_from_env, student_sort_key
+from adaptlab.server.settings import BUNDLED_LESSONS
 
-DEFAULT_LESSONS: Final = Path(__file__).resolve().parents[1] / "lessons"
 IDENTITY_COLUMNS: Final = ("Student", "ID", "SIS User ID", "SIS Login ID", "Section")
 _FORMULA_STARTS: Final = ("=", "+", "-", "@")
 
@@ -129,7 +129,7 @@ def add_classroom_commands(sub: argparse._SubParsersAction[argparse.ArgumentPars
     p = sub.add_parser("grades", help="the gradebook as CSV (Canvas/Moodle import)")
     p.add_argument("--class", dest="class_code", default=None, help="only this class")
     p.add_argument("--out", type=Path, default=None, help="write FILE.csv (default: stdout)")
-    p.add_argument("--lessons", type=Path, default=DEFAULT_LESSONS, help="lessons directory")
+    p.add_argument("--lessons", type=Path, default=BUNDLED_LESSONS, help="lessons directory")
     _database_argument(p)
     p.set_defaults(func=_grades)
 

@@ -19,8 +19,13 @@ from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-"""The directory holding ``server/``, ``static/``, ``lessons/`` (the source tree or the
-installed site-packages, where ``lessons/`` and ``static/`` are absent unless shipped)."""
+"""The directory holding ``server/``, ``static/``, ``lessons/`` and ``node_modules/``: the
+checkout (``adaptlab/server`` links to its ``server/``), or the installed package
+``site-packages/adaptlab``, where the wheel puts the lessons, the pages and the browser
+libraries (setup.py copies them in at build time)."""
+
+BUNDLED_LESSONS = REPO_ROOT / "lessons"
+"""The lessons that come with the lab (``adaptlab lessons init DIR`` copies them)."""
 
 
 def _installed_meshcat_dist() -> Path:
@@ -41,7 +46,7 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="Interface to bind; 0.0.0.0 for a classroom.")
     port: int = Field(8000, ge=1, le=65535, description="TCP port for pages, API and websocket.")
 
-    lessons_dir: Path = Field(REPO_ROOT / "lessons", description="Directory of lesson *.yaml.")
+    lessons_dir: Path = Field(BUNDLED_LESSONS, description="Directory of lesson *.yaml.")
     schema_file: Path | None = Field(
         None, description="Lesson JSON Schema; default <lessons_dir>/lesson.schema.json."
     )

@@ -1,11 +1,14 @@
-"""What ``adaptlab serve`` checks and says before it serves: that its port is free, and
-where to point a browser.
+"""What ``adaptlab serve`` checks and says before it serves: that its port is free, that
+the files its pages need are there, and where to point a browser.
 
 Why: a teacher starts the lab minutes before a class, often from ``./scripts/start``.
 A busy port has to say so in one sentence with the way out (uvicorn's own report is a
 log line among others, printed after every lesson has loaded), and the first lines
 printed have to be the address to open and how many lessons were found, with the broken
-ones named, so a typo in a lesson file is seen before a student meets it.
+ones named, so a typo in a lesson file is seen before a student meets it. And a server
+whose pages would hang at "Loading lesson..." (a browser library or the page files
+missing: a checkout without ``npm ci``, an installation without them) must refuse to
+start and say which file is missing and how to get it, instead of serving broken pages.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import errno
 import socket
 from collections.abc import Mapping
 
+from adaptlab.server.assets import VENDOR_DIRS
 from adaptlab.server.catalogue import LessonEntry
 from adaptlab.server.settings import Settings
 
@@ -22,6 +26,44 @@ ALL_INTERFACES = ("0.0.0.0", "::")
 
 class PortUnavailableError(Exception):
     """The server cannot listen where it was asked to; the message says what to do."""
+
+
+class MissingAssetsError(Exception):
+    """Files the lesson pages need are missing; the message names each and the fix."""
+
+
+PAGE_FILES = ("index.html", "lesson.html", "js/lesson.js", "css/lab.css")
+"""Files of ``static_dir`` without which no page loads (a sample: the directory is one
+tree, installed or not as a whole)."""
+
+
+def check_assets(settings: Settings) -> None:
+    """Raise MissingAssetsError unless the pages, the browser libraries (each
+    :data:`~adaptlab.server.assets.VENDOR_DIRS` directory, non-empty), the meshcat viewer
+    bundle and the lessons directory are where ``settings`` says."""
+    missing: list[str] = []
+    for name in PAGE_FILES:
+        if not (settings.static_dir / name).is_file():
+            missing.append(f"the page file {settings.static_dir / name} (ADAPTLAB_STATIC_DIR)")
+    for library, sub in VENDOR_DIRS.items():
+        folder = settings.node_modules_dir / sub
+        if not folder.is_dir() or not any(folder.iterdir()):
+            missing.append(f"the browser library {library}: {folder} (ADAPTLAB_NODE_MODULES_DIR)")
+    viewer = settings.meshcat_dist_dir
+    if viewer is None or not (viewer / "main.min.js").is_file():
+        missing.append(f"the meshcat viewer bundle {viewer}/main.min.js (reinstall the "
+                       "meshcat package, or set ADAPTLAB_MESHCAT_DIST_DIR)")  # fmt: skip
+    if not settings.lessons_dir.is_dir():
+        missing.append(f"the lessons directory {settings.lessons_dir} (--lessons DIR, or "
+                       "`adaptlab lessons init DIR` for a copy of the bundled ones)")  # fmt: skip
+    if missing:
+        raise MissingAssetsError(
+            "adaptlab serve: cannot start, the lesson pages would not load without:\n  "
+            + "\n  ".join(missing)
+            + "\nIn a checkout, run `npm ci` (or ./scripts/setup) for the browser libraries. "
+            "An installed adaptlab carries them: reinstall it from a wheel built with "
+            "`python -m build` (docs/install.md), not from a bare copy of the sources."
+        )
 
 
 def check_port(host: str, port: int) -> None:
