@@ -1,6 +1,7 @@
-# Paper 000's controllers on a sinusoidal reference q_d = (sin t, cos t) [A: SPEC 1(c)
-# lists only the step; the sinusoid is the standard Lewis-book test]. The arm starts on
-# the trajectory, so every error comes from friction, gravity and the unknown dynamics.
+# Paper 000's controllers on a sinusoidal reference q_d = (sin t, cos t) [A: the paper
+# has only the step; the sinusoid is the standard Lewis-book test,
+# docs/models/p000_two_link_arm.md (c)]. The arm starts on the trajectory, so every error
+# comes from friction, gravity and the unknown dynamics.
 # For the instructor: measured on the lesson's seed 0 (no variants), omega = 1 rad/s.
 #   whole-run RMS joint 1 / joint 2: PD 657 / 347, standard 123 / 127, augmented 94 / 77 mrad
 #   augmented joint 1 RMS 10-20 s by jump nodes 0 / 1 / 2 / 3 / 4: 57 / 40 / 38 / 39 / 39 mrad

@@ -1,5 +1,5 @@
 # Paper 001 (Rossomando, Soria & Carelli 2013): what the RBF compensator of the ANSMC learns.
-# dt = 0.01 s as in the paper's simulation (see p001_race.yaml); the controllers sample at 0.1 s.
+# dt = 0.01 s as in p001_race.yaml (docs/models/p001_unicycle.md (d)); controllers sample at 0.1 s.
 # For the instructor (tasks): each student's robot slips by its own kappa_s in
 # [0.07, 0.13] (variant; the paper model's [A] is 0.10). Measured at kappa_s = 0.07 / 0.13
 # (variants 1-3 draw 0.10, 0.09, 0.08), mean ||e|| [mm]:
@@ -136,7 +136,7 @@ steps:
         with: {robot: pioneer_2dx_4kg, slip: true, kappa_s: 0.3}
   - title: "5. Learning rate"
     text: |
-      $\lambda_w$ sets how fast the network follows; the spec's range is 2 to 5 and the
+      $\lambda_w$ sets how fast the network follows; the range to try is 2 to 5 and the
       lesson starts at 5. Try 2 and reset: the error settles higher (about 7.4 mm per lap
       against 5.6 mm). Faster learning helps up to a point: 20 settles near 4.6 mm. Beyond
       that nothing more is gained: at 30 the later laps are no better than at 20, and on

@@ -1,7 +1,7 @@
 # Paper 001 (Rossomando, Soria & Carelli 2013), Sec. 7, Figs. 4-6: a Pioneer 2DX carrying
 # 4 kg follows a figure eight under three controllers that all believe it is unloaded.
-# dt: the plant is integrated with RK4 at 0.01 s as in the paper's simulation (SPEC 0);
-# the controllers sample at Ts = 0.1 s with a zero-order hold.
+# dt: the plant is integrated with RK4 at 0.01 s (the paper gives no step: an assumption,
+# docs/models/p001_unicycle.md (d)); the controllers sample at Ts = 0.1 s with a zero-order hold.
 # For the instructor (tasks): nothing here is random and the lesson has no variants, so
 # every number below is the one every student sees. Mean ||e|| over 50-100 s [mm]:
 #                      ANSMC   Martins   FLC

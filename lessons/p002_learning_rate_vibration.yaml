@@ -3,7 +3,8 @@
 # less tracking error), but produced a worse transient response (more oscillatory) and
 # more excitation of the flexible modes"; on the hardware F = 2 was used for that reason.
 # For the instructor (tasks): each student's hub has its own Coulomb friction F_c in
-# [0.25, 0.35] N m (variant; SPEC [A] 0.3). Measured at F_c = 0.25 / 0.30 / 0.35:
+# [0.25, 0.35] N m (variant; the model's [A] 0.3, docs/models/p002_flexible_link.md (d)).
+# Measured at F_c = 0.25 / 0.30 / 0.35:
 #   F, G        RMS e 10-15 s [mrad]   RMS q_f2 5-15 s [mrad]
 #   20, 20        5.9 / 6.4 / 6.3       0.027 / 0.029 / 0.031
 #   40, 40        2.1 / 2.0 / 2.0       0.027 / 0.029 / 0.032

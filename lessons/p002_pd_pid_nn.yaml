@@ -1,8 +1,9 @@
 # Paper 002 (Gutierrez, Lewis & Lowe 1998), Sec. IV-B/C, Figs. 5-8: PD, PID and PD + NN
 # on the ARRI flexible link tracking q_d = 0.05 sin(pi t), with and without the extra
-# friction term. Plant, actuator and friction data are SPEC.md 3(a) assumptions [A].
+# friction term. Plant, actuator and friction data are assumptions [A]:
+# docs/models/p002_flexible_link.md (d).
 # For the instructor (tasks): each student's hub has its own Coulomb friction F_c in
-# [0.25, 0.35] N m (variant; SPEC [A] 0.3). Measured at F_c = 0.25 / 0.30 / 0.35, RMS error:
+# [0.25, 0.35] N m (variant; the model's [A] 0.3). Measured at F_c = 0.25 / 0.30 / 0.35, RMS error:
 #   PD, 15-20 s                      30.8 / 31.4 / 32.4 mrad (the reference: 35.4)
 #   PID Ki = 100 / 200 / 300         33.6-34.0 / 35.6-37.5 / 37.8-44.0 (44.0, 40.7, 37.8)
 #   NN 10-15 s, Kv = 36 (defaults)    5.9 / 6.4 / 6.3

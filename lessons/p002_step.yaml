@@ -1,8 +1,8 @@
 # Paper 002 (Gutierrez, Lewis & Lowe 1998), Fig. 9: step responses of PD, PID and PD + NN,
 # with and without the extra friction. Step size and time are not given: [A] 0.05 rad at
-# t = 0.5 s (SPEC.md 3(c)).
+# t = 0.5 s (docs/models/p002_flexible_link.md (c)).
 # For the instructor (tasks): each student's hub has its own Coulomb friction F_c in
-# [0.30, 0.40] N m (variant; SPEC [A] 0.3; variants 1-3 draw 0.35, 0.33, 0.31). Measured at
+# [0.30, 0.40] N m (variant; the model's [A] 0.3; variants 1-3 draw 0.35, 0.33, 0.31). Measured at
 # F_c = 0.30 / 0.35 / 0.40 [mrad]:
 #   PD error at 2 s (pd_stall)      26.1 / 31.8 / 37.4   (F_c / (K_a Kv Lambda): 30 / 35 / 40)
 #   PD error at 60 s                 3.3 /  5.3 /  7.5   (tanh friction: the stalled hub creeps)

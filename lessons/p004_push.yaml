@@ -1,5 +1,6 @@
 # Paper 004 (Li, Liu & Yan 2005), Fig. 3c-d: a 1 N force along Z_m from t = 2 s gives
-# only a small bump in the error. Robot and helix: SPEC.md 5(a), 5(c) [A].
+# only a small bump in the error. Robot and helix [A]:
+# docs/models/p004_mobile_manipulator.md (a), (c).
 # For the instructor (the page never shows this comment). Measured on seed 0 (the lesson's),
 # robust gain K drawn per student in 30-100 N; self-test variants 1, 2, 3 = K 66, 48, 36.
 #   The push and the arm's weight add up: the up-push of the paper LIFTS a hand that sags
@@ -292,7 +293,7 @@ controls:
     target: annc
     widget: select
     options:
-      - {value: normalised, label: "normalised (SPEC 5(d))"}
+      - {value: normalised, label: "normalised (the lab's assumption)"}
       - {value: raw, label: "raw (the paper's 28 inputs)"}
   - id: knows
     label: Controller knows the force

@@ -1,6 +1,6 @@
 # Paper 004 (Li, Liu & Yan 2005), Fig. 3b: the self-motion of a redundant mobile
 # manipulator stays bounded under the task-space ANNC. The robot and the helix are the
-# SPEC's assumptions (SPEC.md 5(a), 5(c)); the paper gives neither.
+# lab's assumptions (docs/models/p004_mobile_manipulator.md (a), (c)); the paper gives neither.
 # For the instructor (the page never shows this comment). Measured on seed 0 (the lesson's;
 # no variants). As in the paper's Fig. 3 run, the 1 N up-push on the hand acts from 2 s
 # (the experiment's default; lesson p004_push is about it):

@@ -3,8 +3,9 @@ and when they appeared. The catalogue names each paper over its lessons (a lesso
 ``paper:`` key is the id here).
 
 Facts come from the seed texts (``../shared/seeds/``, beside the repository) unless a
-paper's ``note`` says otherwise; what neither the seed nor the models' SPEC.md gives is
-left empty rather than guessed (paper 003's authors and year).
+paper's ``note`` says otherwise; what neither the seed nor the reference list of
+docs/models/README.md gives is left empty rather than guessed (paper 003's authors and
+year).
 """
 
 from __future__ import annotations
@@ -65,8 +66,8 @@ PAPERS: dict[str, Paper] = {
             "Engineering Applications of Artificial Intelligence 26, 2251–2259",
             2013,
             note="our copy of the paper starts at the abstract: the title is the published "
-            "one (its first words as in SPEC.md); authors, journal and year are from the "
-            "page headers",
+            "one (as docs/models/README.md cites it); authors, journal and year are from "
+            "the page headers",
         ),
         Paper(
             "002",
@@ -75,7 +76,7 @@ PAPERS: dict[str, Paper] = {
             "link: comparison with PD and PID controllers",
             "IEEE Transactions on Industrial Electronics 45(2)",
             1998,
-            note="journal and year from SPEC.md (not in our copy of the paper)",
+            note="journal and year from docs/models/README.md (not in our copy of the paper)",
         ),
         Paper(
             "003",
@@ -83,7 +84,8 @@ PAPERS: dict[str, Paper] = {
             "Applied soft computing robot motion control",
             "Automatika",
             None,
-            note="authors and year are not in our copy of the paper; the journal is from SPEC.md",
+            note="authors and year are not in our copy of the paper; the journal is from "
+            "docs/models/README.md",
         ),
         Paper(
             "004",

@@ -1,6 +1,6 @@
 """Joint friction models and the set-valued (stick-slip exact) velocity update.
 
-Models (paper 000, Sec. 3.1 and Fig. 3.1; SPEC.md section 1(a)).  Each returns the
+Models (paper 000, Sec. 3.1 and Fig. 3.1; docs/models/p000_two_link_arm.md (a)).  Each returns the
 friction *magnitude* |F| as a function of the joint speed |qdot| >= 0; the force
 opposes the motion, F = |F| sgn(qdot), and at qdot = 0 it is set-valued:
 F in [-F_s, F_s] with F_s the breakaway (static) level, the magnitude at speed 0.
@@ -15,10 +15,10 @@ stribeck           alpha0 + alpha1 e^{-beta1 s} + alpha2 (1 - e^{-beta2 s})  (3.
 stribeck_viscous   alpha0 + alpha1 e^{-beta1 s} + alpha2 s                Canudas [5]
 =================  =====================================================  ===========
 
-Units: alpha0, alpha1 [N m]; alpha2 [N m] in (3.1) (a saturating term, SPEC [P]) and
+Units: alpha0, alpha1 [N m]; alpha2 [N m] in (3.1) (a saturating term as printed, [P]) and
 [N m s/rad] in the viscous variants; beta1, beta2 [s/rad].
 
-Time stepping [A, documented in SPEC terms as the alternative to tanh smoothing]:
+Time stepping [A, in place of tanh smoothing; docs/models/p000_two_link_arm.md (e) A11]:
 explicit schemes with sgn() or tanh(v/eps) chatter at standstill or let the arm creep.
 We use a Moreau-type velocity update: with the magnitude evaluated at the velocity of
 the start of the step (explicit) and the sign set-valued at the end of the step
@@ -80,7 +80,7 @@ def friction_magnitude(model: int, p: np.ndarray, speed: float) -> float:
 
 @njit(cache=True)
 def friction_torque_smooth(model: int, p: np.ndarray, qdot: float, eps: float) -> float:
-    """Smoothed friction torque |F|(|qdot|) tanh(qdot/eps) [N m] (SPEC 0: sgn ~ tanh).
+    """Smoothed friction torque |F|(|qdot|) tanh(qdot/eps) [N m] (sgn ~ tanh).
 
     Only for baselines (scipy solve_ivp cannot integrate the set-valued law).
     """

@@ -14,6 +14,9 @@ number. A system's ``Table`` is the ordered set of its specs. From it come
   and ``TableModel``), so a lesson that ``adaptlab check`` accepts is one the live
   simulation accepts.
 
+Each system's model page lists its table again with the source of every default (paper,
+reconstruction or assumption): docs/models/<page>.md (d), index docs/models/README.md.
+
 Kinds and how a value is stored in a kernel vector:
   float  one slot;  int  one slot (whole number);  bool  one slot, 1.0 / 0.0;
   choice one slot, the index into ``choices``;   vector ``width`` slots (a scalar

@@ -2,7 +2,9 @@
 
 `./scripts/test` itself is what runs this file, so it is the one command left out;
 `./scripts/start` and `adaptlab serve` are started, asked for a page over HTTP on a free
-loopback port, and stopped; `adaptlab studio` likewise answers HTTP on its port.
+loopback port, and stopped; `adaptlab studio` likewise answers HTTP on its port. The
+package commands (`python -m build`, `pip install`, `adaptlab lessons init`) are run by
+tests/test_wheel.py.
 """
 
 from __future__ import annotations
@@ -65,7 +67,9 @@ def test_readme_lists_these_commands():
     for cmd in ("./scripts/start", "./scripts/test", "adaptlab serve", "adaptlab run",
                 "adaptlab check", "adaptlab studio", "adaptlab approx", "adaptlab schema",
                 "adaptlab class add", "adaptlab class list", "adaptlab grades",
-                "adaptlab replay", "adaptlab export"):
+                "adaptlab replay", "adaptlab export", "adaptlab lessons init",
+                # run by tests/test_wheel.py (build, install in a fresh venv, serve):
+                "python -m build", "pip install dist/adaptlab-*.whl"):
         assert cmd in readme, f"README no longer shows {cmd}; update this test"  # fmt: skip
 
 

@@ -5,7 +5,8 @@ Each module defines a pydantic experiment model whose ``system`` field is a Lite
 and whose ``controllers`` is a mapping name -> controller spec (defaults, ranges and
 descriptions from the system's parameter table, sim/parameters.py), plus
 ``build(experiment, name) -> sim.simulate.Simulation``.  To add a paper, write its
-module and add one line to ``SYSTEMS``.
+module and add one line to ``SYSTEMS``; its model page, with the sources of the table's
+values, is ``docs/models/pNNN_<name>.md`` (the index: docs/models/README.md).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Paper 003 experiments (system: dd_arm): schema and builder.
 
-SPEC.md section 4; the simulation is sim/systems/dd_arm.py.  Every default, range and
-description of a parameter comes from its table (``TABLES``: the gains' defaults differ
-per controller kind); the moves and the load schedule default to sim/references/dd_arm.py.
+Model: docs/models/p003_dd_arm.md; the simulation is sim/systems/dd_arm.py.  Every default,
+range and description of a parameter comes from its table (``TABLES``: the gains' defaults
+differ per controller kind); the moves and the load schedule default to sim/references/dd_arm.py.
 Every vector is per joint (joint 1, 2, 3).
 """
 
@@ -30,7 +30,7 @@ CT, FLS, SM, DD = TABLES["ct"], TABLES["fls"], TABLES["smnn"], TABLE
 
 
 class CTController(TableModel):
-    """Computed torque (6)-(9) on an inexact model without the load (SPEC 4(b).1)."""
+    """Computed torque (6)-(9), inexact model, no load (docs/models/p003_dd_arm.md (b))."""
 
     TABLE, PREFIX = CT, "controller"
     kind: Literal["ct"]
@@ -45,7 +45,7 @@ class CTController(TableModel):
 
 
 class FLSController(TableModel):
-    """CT-like adaptive fuzzy system (18)-(29), Table 1 rule base (SPEC 4(b).2)."""
+    """CT-like adaptive fuzzy system (18)-(29), Table 1 rules (docs/models/p003_dd_arm.md (b))."""
 
     TABLE, PREFIX = FLS, "controller"
     kind: Literal["fls"]
@@ -63,7 +63,7 @@ class FLSController(TableModel):
 
 
 class SMNNController(TableModel):
-    """Continuous sliding mode with a per-joint NN (30)-(57) (SPEC 4(b).3)."""
+    """Continuous sliding mode with a per-joint NN (30)-(57) (docs/models/p003_dd_arm.md (b))."""
 
     TABLE, PREFIX = SM, "controller"
     kind: Literal["smnn"]
@@ -85,7 +85,7 @@ DDController = Annotated[CTController | FLSController | SMNNController, Field(di
 
 
 class DDPlant(TableModel):
-    """The true arm (SPEC 4(a)): friction (10), motor limits, the load, the resolver."""
+    """True arm (docs/models/p003_dd_arm.md (a)): friction (10), motor limits, load, resolver."""
 
     TABLE, PREFIX = DD, "plant"
     friction_b: Vec3 = table_field(DD, "plant.friction_b")
@@ -137,7 +137,7 @@ class DDReference(Strict):
 
 
 class DDArmExperiment(TableModel):
-    """Paper 003 experiment: DD arm, load on/off, CT / FLS / SM-NN (SPEC.md section 4)."""
+    """Paper 003 experiment: DD arm, load on/off, CT / FLS / SM-NN (docs/models/p003_dd_arm.md)."""
 
     TABLE, PREFIX = DD, ""
 

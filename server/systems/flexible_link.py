@@ -1,6 +1,6 @@
 """Paper 002 experiments (system: flexible_link): schema and builder.
 
-SPEC.md section 3 (Gutierrez, Lewis & Lowe 1998); the simulation is
+Model: docs/models/p002_flexible_link.md (Gutierrez, Lewis & Lowe 1998); the simulation is
 sim/systems/flexible_link.py.
 """
 
@@ -30,7 +30,7 @@ FLEX = TABLE  # every default, range and description below comes from the paper'
 
 
 class FlexPlant(TableModel):
-    """The flexible-link test bed's missing hub and actuator data [A] (SPEC 3(a))."""
+    """The test bed's missing hub and actuator data [A]: docs/models/p002_flexible_link.md (d)."""
 
     TABLE, PREFIX = FLEX, "plant"
     J_h: float = table_field(FLEX, "plant.J_h")
@@ -40,7 +40,7 @@ class FlexPlant(TableModel):
 
 class FlexFriction(TableModel):
     """Hub friction b_h qdot + F_c tanh(qdot/1e-3), and the paper's switchable extra term
-    F_e tanh(qdot/1e-3) + 0.5 F_e qdot [A] (SPEC 3(a), 3(e).5)."""
+    F_e tanh(qdot/1e-3) + 0.5 F_e qdot [A] (docs/models/p002_flexible_link.md (e))."""
 
     TABLE, PREFIX = FLEX, "friction"
     extra: bool = table_field(FLEX, "friction.extra")
@@ -122,7 +122,7 @@ class FlexView(TableModel):
 
 
 class FlexibleLinkExperiment(TableModel):
-    """Paper 002 experiment: a single flexible link (SPEC.md section 3)."""
+    """Paper 002 experiment: a single flexible link (docs/models/p002_flexible_link.md)."""
 
     TABLE, PREFIX = FLEX, ""
 

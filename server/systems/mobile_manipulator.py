@@ -1,8 +1,8 @@
 """Paper 004 experiments (system: mobile_manipulator): schema and builder.
 
-SPEC.md section 5; the simulation is sim/systems/mobile_manipulator.py, whose parameter
-table holds every default (the paper's [P] or the spec's assumptions [A]), range and
-description used below.
+Model: docs/models/p004_mobile_manipulator.md; the simulation is sim/systems/mobile_manipulator.py,
+whose parameter table holds every default (the paper's [P] or the model page's
+assumptions [A]), range and description used below.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 
 
 class ANNCController(TableModel):
-    """Task-space adaptive NN control (12) with adaptation (15) (SPEC 5(b))."""
+    """Task-space ANNC (12) with adaptation (15) (docs/models/p004_mobile_manipulator.md (b))."""
 
     TABLE, PREFIX = MM, "controller"
     kind: Literal["annc"]
@@ -41,14 +41,15 @@ class ANNCController(TableModel):
 
 
 class MMPlant(TableModel):
-    """The robot of SPEC 5(a) [A] (the paper gives no parameters)."""
+    """The robot of docs/models/p004_mobile_manipulator.md (a) [A]: the paper gives none."""
 
     TABLE, PREFIX = MM, "plant"
     g: float = table_field(MM, "plant.g")
 
 
 class HelixSpec(TableModel):
-    """p_d = p_0 - e_0 + [a sin(w t), a (1 - cos(w t)), c t] (SPEC 5(c) [A])."""
+    """p_d = p_0 - e_0 + [a sin(w t), a (1 - cos(w t)), c t] [A]
+    (docs/models/p004_mobile_manipulator.md (c))."""
 
     TABLE, PREFIX = MM, "reference"
     kind: Literal["helix"] = "helix"
@@ -72,7 +73,7 @@ class ForceSpec(TableModel):
 
 
 class MobileManipulatorExperiment(Strict):
-    """Paper 004 experiment: nonholonomic mobile manipulator + ANNC (SPEC.md section 5)."""
+    """Paper 004 experiment: mobile manipulator + ANNC (docs/models/p004_mobile_manipulator.md)."""
 
     system: Literal["mobile_manipulator"]
     plant: MMPlant = MMPlant()

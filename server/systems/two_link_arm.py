@@ -1,6 +1,6 @@
 """Paper 000 experiments (system: two_link_arm): schema and builder.
 
-SPEC.md section 1; the simulation is sim/systems/arm_friction.py.
+Model: docs/models/p000_two_link_arm.md; the simulation is sim/systems/arm_friction.py.
 """
 
 from __future__ import annotations
@@ -179,7 +179,7 @@ class TorquePulseSpec(Strict):
 
 
 class ArmExperiment(Strict):
-    """Paper 000 experiment: two-link arm with friction (SPEC.md section 1)."""
+    """Paper 000 experiment: two-link arm with friction (docs/models/p000_two_link_arm.md)."""
 
     system: Literal["two_link_arm"]
     plant: ArmPlant = ArmPlant()

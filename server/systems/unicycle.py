@@ -1,8 +1,9 @@
 """Paper 001 experiments (system: unicycle): schema and builder.
 
-SPEC.md section 2 (Rossomando, Soria & Carelli 2013); the simulation is
-sim/systems/unicycle.py, whose ``TABLE`` holds every default, range and description
-below ([P] the paper's, [A] the spec's).
+Model: docs/models/p001_unicycle.md (Rossomando, Soria & Carelli 2013); the simulation
+is sim/systems/unicycle.py, whose ``TABLE`` holds every default, range and description
+below ([P] the paper's, [A] the lab's assumptions, listed in
+docs/models/p001_unicycle.md (e)).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ class FLCController(TableModel):
 
 
 class MartinsController(TableModel):
-    """Martins et al. (2008) adaptive dynamic controller (SPEC 2(b).2, toolbox gains)."""
+    """Martins et al. (2008) adaptive dynamic controller: docs/models/p001_unicycle.md (b)."""
 
     TABLE, PREFIX = UNI, "controller"
     kind: Literal["martins"]
@@ -107,7 +108,7 @@ class FigureEightReference(Strict):
 
 
 class UnicycleExperiment(TableModel):
-    """Paper 001 experiment: Pioneer 2DX unicycle on a figure eight (SPEC.md section 2)."""
+    """Paper 001 experiment: a Pioneer 2DX on a figure eight (docs/models/p001_unicycle.md)."""
 
     TABLE, PREFIX = UNI, ""
 

@@ -14,6 +14,8 @@ joint 1, so joint 1 has 12 rules and joints 2, 3 have 15.
 
 The consequents P (the "positions of the singleton output MFs") are passed in, not kept
 here; the adaptation law (26)-(27) lives in sim/controllers/dd_arm_control.py.
+
+Model: docs/models/p003_dd_arm.md (b).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Jump-approximation basis functions and the augmented network's jump layer.
 
-Paper 000, Sec. 4.3 and 5.1-5.2 (SPEC.md 1(b)).  For a jump at the known point c the
-basis is evaluated at z = x - c:
+Paper 000, Sec. 4.3 and 5.1-5.2 (docs/models/p000_two_link_arm.md (b)).  For a jump at the
+known point c the basis is evaluated at z = x - c:
 
 ====================  ==========================================  ==========
 kind                  value for z >= 0 (0 for z < 0)               equation

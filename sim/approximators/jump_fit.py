@@ -2,11 +2,11 @@
 
 Two networks with L = 20 sigmoid hidden units, one of them augmented with jump nodes
 phi_0, phi_1 of (4.22) at the known jump c, trained by the same procedure for the same
-number of iterations [P].  Procedure [A] (SPEC 1(b) allows least squares on the output
-layer): each iteration solves the output layer (W1 and, for the augmented net, W2)
-by least squares and takes one Adam step on the hidden layer V.  Errors are measured
-on a grid 10x denser than the training grid, so a rounded-off jump cannot hide between
-training points.
+number of iterations [P].  Procedure [A] (the paper gives none;
+docs/models/p000_two_link_arm.md (e) A17): each iteration solves the output layer (W1 and,
+for the augmented net, W2) by least squares and takes one Adam step on the hidden layer V.
+Errors are measured on a grid 10x denser than the training grid, so a rounded-off jump
+cannot hide between training points.
 """
 
 from __future__ import annotations

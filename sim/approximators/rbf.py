@@ -4,8 +4,9 @@
     v_N,i   = w_i^T xi(z) + sum_j (phi_ij^T xi(z)) v_j                           (25)-(26)
 
 z : (n,) input; c : (s, n) centres; eta : (s,) widths [1/units of z]; w : (m, s)
-output weights; phi : (m, p, s) input weights (one s-vector per output i and input j,
-SPEC 2(e).3); v : (p,) the control input multiplying phi; v_N : (m,).
+output weights; phi : (m, p, s) input weights (one s-vector per output i and input j
+[R], docs/models/p001_unicycle.md (b)); v : (p,) the control input multiplying phi;
+v_N : (m,).
 Weights are passed in, never held here.  All functions are numba-compiled so the
 closed-loop kernel calls them directly.
 """
@@ -45,7 +46,7 @@ def rbf_output(xi, w, phi, v, out):
 def rbf_adapt(S, xi, z, c, eta, w, phi, v, lam_w, lam_phi, lam_c, lam_eta, h):
     """One forward-Euler step h [s] of the adaptation laws (51)-(54), in place.
 
-    S : (m,) sliding surfaces; signs as reconstructed in SPEC 2(b) so that
+    S : (m,) sliding surfaces; signs as reconstructed (docs/models/p001_unicycle.md (b)) so that
     V_dot <= -sum q_i S_i^2 - sum Gamma_i |S_i|:
       w_i     += h lam_w   S_i xi                                                 (51)
       phi_ij  += h lam_phi S_i xi v_j                                              (52)

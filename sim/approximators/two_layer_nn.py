@@ -6,7 +6,7 @@ x : (n,) input; V : (n+1, L) first-layer weights, first row = thresholds;
 W : (L+1, m) second-layer weights, first row = output thresholds; y : (m,).
 sigma(z) = 1 / (1 + exp(-beta z)) (4.3), beta = 1 by default.
 sigma' (the Jacobian d sigma_bar / dz) is (L+1, L): a zero first row for the constant
-bias entry, then diag(sigma (1 - sigma) beta).
+bias entry, then diag(sigma (1 - sigma) beta).  Model: docs/models/p000_two_link_arm.md (b).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Adaptive neural-network control (ANNC) in task space, paper 004 (Li, Liu & Yan 2005),
-eqs. (7)-(15); SPEC.md section 5(b).
+eqs. (7)-(15); docs/models/p004_mobile_manipulator.md (b).
 
 Errors (7), actual minus desired:
   e = x_E - x_Ed,  xdot_r = xdot_Ed - Lambda e,  r = xdot_E - xdot_r = e_dot + Lambda e,
@@ -9,9 +9,10 @@ coordinate (2,) (x_aleph_dot = J_aleph^T qdot), x_Ed = [x_d; 0] (min qdot^T qdot
 Control (12) [R]:
   tau = (S_bar^T B)^-1 J_E^T [h_hat - K_P r - K_I int_0^t r dt - K sat(r / phi_b)] - J^T F_ext
 with S_bar^T B = I_5, J_E^T u = J^T u[:3] + J_aleph u[3:], sgn replaced by the boundary
-layer sat(r / phi_b) [A] (SPEC 5(b): K sgn(r) chatters at any practical dt), and the
--J^T F_ext term only when the controller is told the force (``knows_force``; default off
-[A], SPEC 5(e).3).
+layer sat(r / phi_b) [A] (K sgn(r) chatters at any practical dt:
+docs/models/p004_mobile_manipulator.md (b)), and the -J^T F_ext term only when the
+controller is told the force (``knows_force``; default off [A],
+docs/models/p004_mobile_manipulator.md (e)).
 
 Networks (9)-(10) [P]: one MISO tanh MLP per task coordinate k = 0..4,
   h_hat_k = sum_j w_ho[k, j] tanh(sum_i x_in[i] W_ih[k, i, j] + th_h[k, j]) + th_o[k].
@@ -20,16 +21,17 @@ Adaptation (15) [P], gradient with the filtered error, integrated by forward Eul
 
 Inputs x_in (28,) = [zeta (8), qdot (5), x_Ed (5), xdot_Ed (5), xddot_Ed (5)]:
   * raw (the paper's literal inputs) [P];
-  * normalised [A] (SPEC 5(d)/(e).5): x_m, y_m, phi_L, phi_R set to 0 (they grow without
-    bound and saturate tanh), velocities over INPUT_SCALES, positions relative to the
-    start p_0 over 0.2 m (the helix radius).
+  * normalised [A] (docs/models/p004_mobile_manipulator.md (b)): x_m, y_m, phi_L, phi_R
+    set to 0 (they grow without bound and saturate tanh), velocities over INPUT_SCALES,
+    positions relative to the start p_0 over 0.2 m (the helix radius).
 Inputs that are exactly 0 are skipped in both loops: their products and gradients are 0.
 
-Null-space basis J_aleph (5, 2) of (7) [A] (SPEC 5(b)): the spec aligns the SVD basis B of
-null(J) to the previous basis N_prev by orthogonal Procrustes, N = B U V^T with
-U S V^T = svd(B^T N_prev). That equals the polar factor of P N_prev with P = I - J^+ J the
-projector onto null(J): N = (P N_prev) ((P N_prev)^T (P N_prev))^(-1/2); the kernel uses
-this closed form (``null_basis_update``, a 2 x 2 inverse square root, no SVD), and
+Null-space basis J_aleph (5, 2) of (7) [A] (docs/models/p004_mobile_manipulator.md (b)):
+aligning the SVD basis B of null(J) to the previous basis N_prev by orthogonal
+Procrustes, N = B U V^T with U S V^T = svd(B^T N_prev), equals the polar factor of
+P N_prev with P = I - J^+ J the projector onto null(J):
+N = (P N_prev) ((P N_prev)^T (P N_prev))^(-1/2); the kernel uses this closed form
+(``null_basis_update``, a 2 x 2 inverse square root, no SVD), and
 tests/sim/test_paper004.py checks it against the SVD route (``procrustes_null_basis``).
 
 The closed loop's step is linearly implicit in the velocity feedback of (12)
@@ -258,7 +260,7 @@ def null_basis_update(J, N):
 @njit(cache=True)
 def integrate_self_motion(h, N, qdot, x_al):
     """x_aleph += h J_aleph^T qdot: the self-motion coordinate integrated as a state
-    (SPEC 5(a)), with the new qdot of the step."""
+    (docs/models/p004_mobile_manipulator.md (a)), with the new qdot of the step."""
     for a in range(2):
         acc = 0.0
         for c in range(5):
@@ -273,17 +275,18 @@ def initial_null_basis(J: np.ndarray) -> np.ndarray:
 
 
 def procrustes_null_basis(J: np.ndarray, N_prev: np.ndarray) -> np.ndarray:
-    """SPEC 5(b)'s route, for tests: SVD basis B of null(J) aligned to N_prev by
-    orthogonal Procrustes, B U V^T with U S V^T = svd(B^T N_prev)."""
+    """The SVD route of docs/models/p004_mobile_manipulator.md (b), for tests: SVD basis
+    B of null(J) aligned to N_prev by orthogonal Procrustes, B U V^T with
+    U S V^T = svd(B^T N_prev)."""
     B = initial_null_basis(J)
     U, _, Vt = np.linalg.svd(B.T @ N_prev)
     return B @ U @ Vt
 
 
 def init_weights(rng: np.random.Generator, hidden: int, w_ih_range: float, th_h_range: float):
-    """[A] initial weights (SPEC 5(b)): W_ih ~ U(-w_ih_range, w_ih_range), th_h ~
-    U(-th_h_range, th_h_range), w_ho = 0, th_o = 0 (with all weights zero the gradients of
-    (15) vanish).
+    """[A] initial weights (docs/models/p004_mobile_manipulator.md (b)):
+    W_ih ~ U(-w_ih_range, w_ih_range), th_h ~ U(-th_h_range, th_h_range), w_ho = 0,
+    th_o = 0 (with all weights zero the gradients of (15) vanish).
     Returns (W_ih (5, 28, Nh), th_h (5, Nh), w_ho (5, Nh), th_o (5,))."""
     W_ih = rng.uniform(-w_ih_range, w_ih_range, size=(N_TASK, N_INPUTS, hidden))
     th_h = rng.uniform(-th_h_range, th_h_range, size=(N_TASK, hidden))

@@ -1,4 +1,4 @@
-"""Paper 003's three motion controllers for the 3-DOF DD arm (SPEC.md section 4(b)).
+"""Paper 003's three motion controllers for the 3-DOF DD arm (docs/models/p003_dd_arm.md (b)).
 
 All three run once per controller sample Ts (1 ms [A]) on measured positions and
 backward-difference velocities, and return the torque before the motor limits.

@@ -6,6 +6,7 @@
 
 With Lambda = diag(5, 5) and Kv = diag(20, 20) [P] this is Kp = Kv Lambda = 100 N m/rad
 and Kd = 20 N m s/rad per joint.  Gains are diagonal, given as (n,) vectors.
+Model: docs/models/p000_two_link_arm.md (b).
 """
 
 from __future__ import annotations

@@ -16,9 +16,10 @@ Lewis papers: e = q_d - q_r (19), r = e_dot + Lambda e (20).
                      V_dot = G x_bar (sigma_bar'^T W r)^T - kappa |r| G V
 
 NN [P]: ten hidden units sigma_k(z) = 1 / (1 + exp(-k alpha z)), k = 1..10, alpha = 1;
-one output; input x = [e, e_dot, q_d, q_d_dot, q_d_ddot] [R, SPEC 3(b): the printed
-vector is garbled], x_bar = [1; x] (6,).  V : (6, 10), W : (11, 1), all zero at start [P]:
-the distinct slopes k give distinct sigma'_k at V = 0, which breaks the symmetry.
+one output; input x = [e, e_dot, q_d, q_d_dot, q_d_ddot] [R: the printed vector is
+garbled; docs/models/p002_flexible_link.md (b)], x_bar = [1; x] (6,).  V : (6, 10),
+W : (11, 1), all zero at start [P]: the distinct slopes k give distinct sigma'_k at V = 0,
+which breaks the symmetry.
 
 ``control_sample`` composes them into the controller of one sample; the closed-loop
 kernel (sim/systems/flexible_link.py) calls it every Ts and holds its output.
@@ -37,7 +38,8 @@ from adaptlab.sim.linalg import frobenius
 N_INPUTS = 5
 N_HIDDEN = 10
 
-# Paper gain sets (SPEC 3(b) table): simulation Sec. III-C, hardware Sec. IV-B.3.
+# Paper gain sets (docs/models/p002_flexible_link.md (b)): simulation Sec. III-C,
+# hardware Sec. IV-A and IV-B.3.
 GAIN_SETS = {
     "simulation": {"F": 20.0, "G": 20.0, "kappa": 1e-6, "robust": True},
     "hardware": {"F": 2.0, "G": 20.0, "kappa": 1e-6, "robust": False},

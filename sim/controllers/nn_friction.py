@@ -6,7 +6,7 @@ Control (6.18), with e = q_d - q and r = e_dot + Lambda e:
     v   = -Kz (||Z||_F + Zb) r                                   (6.25), optional
     Z   = blockdiag(W1, W2, V1)                                  (6.13)
 
-Tuning, with scalar gains S, T, E times identity [A: SPEC 1(b)]:
+Tuning, with scalar gains S, T, E times identity [A: docs/models/p000_two_link_arm.md (e) A5]:
 
     dW1/dt = S sigma_bar r^T - S sigma' V1^T x_bar r^T - k S ||r|| W1    (6.27)
     dV1/dt = T x_bar (sigma'^T W1 r)^T - k T ||r|| V1                     (6.28)

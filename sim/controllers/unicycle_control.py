@@ -9,7 +9,8 @@ are diagonal, given as (2,) vectors for the x and y channels.
    (the error obeys e_ddot + 2 sqrt(k) e_dot + k e = 0 when the model is exact).
 
 2. Adaptive neural sliding-mode compensation (ANSMC), eqs. (8), (23)-(24) with the
-   sliding surface reconstructed in SPEC 2(b) [R] (the literal (8) is undamped):
+   sliding surface reconstructed [R] (the literal (8) is undamped; see
+   docs/models/p001_unicycle.md (b)):
        S = e_dot + 2 sqrt(k) e + k int e
        v_ref = B_hat^-1 (y_ref_ddot - A_hat - 2 sqrt(k) e_dot - k e - K_S S - v_N
                          - Gamma sign(S))
@@ -17,7 +18,7 @@ are diagonal, given as (2,) vectors for the x and y channels.
    and slip mismatch; v_N is the RBF compensator of sim/approximators/rbf.py.
 
 3. Martins et al. (2008) adaptive dynamic controller, "only the dynamics is
-   compensated" [P]; laws of the Martins toolbox (SPEC 2(b).2):
+   compensated" [P]; laws of the Martins toolbox (docs/models/p001_unicycle.md (b)):
        nu = y_ref_dot + l tanh((k_xy / l)(y_ref - y))
        u_c = cos psi nu_x + sin psi nu_y,   w_c = (-sin psi nu_x + cos psi nu_y) / a
        sigma1 = u_c_dot + k_u (u_c - u),    sigma2 = w_c_dot + k_w (w_c - w)
@@ -40,8 +41,8 @@ from numba import njit
 from adaptlab.sim.approximators.rbf import rbf_activations, rbf_output
 from adaptlab.sim.plants.unicycle import drift_and_gain, output_rate, slip_velocity
 
-#: The ANSMC's RBF network (SPEC 2) [A]: five Gaussians on z = [u, w] with centres
-#: (0, 0), (0.3, +-0.5), (0.6, +-1.0) [m/s, rad/s] and widths 1.
+#: The ANSMC's RBF network [A] (docs/models/p001_unicycle.md (b)): five Gaussians on
+#: z = [u, w] with centres (0, 0), (0.3, +-0.5), (0.6, +-1.0) [m/s, rad/s] and widths 1.
 N_RBF = 5
 RBF_CENTRES = np.array([[0.0, 0.0], [0.3, 0.5], [0.3, -0.5], [0.6, 1.0], [0.6, -1.0]])
 RBF_WIDTHS = np.ones(N_RBF)
@@ -147,7 +148,8 @@ def linearising_command(yref_dd, e, edot, k, extra, A_hat, B_hat, v):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def sliding_surface(e, edot, int_e, k, S):
-    """S = e_dot + 2 sqrt(k) e + k int e : (2,) [m/s] (SPEC 2(b) [R] of (8))."""
+    """S = e_dot + 2 sqrt(k) e + k int e : (2,) [m/s], the reconstruction [R] of (8)
+    (docs/models/p001_unicycle.md (b))."""
     for i in range(2):
         S[i] = edot[i] + 2.0 * np.sqrt(k[i]) * e[i] + k[i] * int_e[i]
 

@@ -5,7 +5,7 @@ with friction (10) [P]  F_k = b_k theta_d_k + L_f,k sgn(theta_d_k),
 b = (1.04, 4.05, 0.35) N m s, L_f = (3.38, 3.30, 2.06) N m; motor limits (220, 160, 60) N m.
 
 The paper's own model [11] is unavailable; this is the PUMA-configuration substitute of
-SPEC.md section 4(a) [A]:
+docs/models/p003_dd_arm.md (a) [A]:
   * joint 1 RevoluteZ on a 0.5 m pedestal; joint 2 RevoluteY d1 = 0.50 m above it;
     joint 3 RevoluteY a2 = 0.40 m along x of link 2; tool point a3 = 0.40 m along link 3;
     gravity along -z; negative q2 lifts the arm;
@@ -39,7 +39,7 @@ from numba import njit
 from adaptlab.sim.linalg import Z_TO_Y, cross, rotation_y, rotation_z, translation
 from adaptlab.sim.simulate import Body
 
-G0 = 9.81  # [m/s^2] SPEC 0
+G0 = 9.81  # [m/s^2] [A], docs/models/p003_dd_arm.md (d)
 PEDESTAL = 0.5  # [m] height of joint 1 above the floor [A]
 AXES = np.array([2, 1, 1], dtype=np.int64)  # joint axis index per joint: z, y, y
 N_LINK = 10
@@ -48,8 +48,9 @@ N_WORK = 28  # rows of the rnea scratch array
 
 @dataclass(frozen=True)
 class DDArmParams:
-    """The substitute DD arm of SPEC 4(a) [A].  Lengths [m], masses [kg], inertias
-    about the COM [kg m^2] as (xx, yy, zz) per link, COM offsets along the link x axis."""
+    """The substitute DD arm of docs/models/p003_dd_arm.md (a) [A].  Lengths [m], masses
+    [kg], inertias about the COM [kg m^2] as (xx, yy, zz) per link, COM offsets along the
+    link x axis."""
 
     d1: float = 0.50
     a2: float = 0.40
@@ -87,9 +88,10 @@ class DDArmParams:
     def perturbed(
         self, m2: float, c2: float, m3: float, I2: float, armature: float
     ) -> DDArmParams:
-        """The CT controller's "inaccurate Lagrangian model" [A] (SPEC 4(b).1): link-2
-        mass, COM and inertia and link-3 mass scaled, rotor inertias scaled (the paper's
-        scales are the ``controller.*_scale`` specs of sim/systems/dd_arm.py)."""
+        """The CT controller's "inaccurate Lagrangian model" [A]
+        (docs/models/p003_dd_arm.md (b)): link-2 mass, COM and inertia and link-3 mass
+        scaled, rotor inertias scaled (the scales are the ``controller.*_scale`` specs of
+        sim/systems/dd_arm_parameters.py)."""
         m = (self.m[0], self.m[1] * m2, self.m[2] * m3)
         com = (self.com_x[0], self.com_x[1] * c2, self.com_x[2])
         i2 = self.inertia[1]
@@ -104,7 +106,8 @@ class DDArmParams:
 
 # -- pinocchio reference model ---------------------------------------------------------
 def build_model(params: DDArmParams | None = None, load_mass: float = 0.0, r_load: float = 0.15):
-    """The arm as a pinocchio Model built in code (SPEC 4(f)); frames "tip" and "load".
+    """The arm as a pinocchio Model built in code (docs/models/p003_dd_arm.md (a)); frames
+    "tip" and "load".
 
     Joint 1 sits on the pedestal (z = 0.5 m); gravity (0, 0, -g).  A load is merged into
     link 3 exactly as ``DDArmParams.links`` does (the two must agree: tested).

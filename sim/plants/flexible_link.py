@@ -2,7 +2,8 @@
 
 Gutierrez, Lewis & Lowe (1998), eq. (1): M(q) q_ddot + D(q, q_dot) q_dot + K q + F(q, q_dot)
 + G(q) = B(q) u with q = [q_r; q_f].  For one link moving in the horizontal plane the
-model is linear except for the hub friction, and gravity is absent (SPEC.md 3(a)):
+model is linear except for the hub friction, and gravity is absent
+(docs/models/p002_flexible_link.md (a)):
 
     [J_t  h^T ] [th_dd]   [F_hub + F_extra]   [0  0   ] [th_d]   [0  0   ] [th]   [K_a u]
     [h    M_ff] [de_dd] + [      0        ] + [0  D_ff] [de_d] + [0  K_ff] [de] = [  0  ]
@@ -18,13 +19,14 @@ model is linear except for the hub friction, and gravity is absent (SPEC.md 3(a)
 State x = (theta [rad], delta_1..3 [m], theta_dot [rad/s], delta_dot_1..3 [m/s]), (8,).
 Deflection w(x, t) = sum_i phi_i(x) delta_i(t) [m], x in [0, L] along the beam.
 
-Shape functions [A] (SPEC 3(a), Book 1984; De Luca & Siciliano 1991): clamped-free
+Shape functions [A] (docs/models/p002_flexible_link.md (a); Book 1984; De Luca &
+Siciliano 1991): clamped-free
     phi_i(x) = c_i [cosh b_i x - cos b_i x - s_i (sinh b_i x - sin b_i x)],
     s_i = (cosh b_i L + cos b_i L) / (sinh b_i L + sin b_i L),
 with b_i L the roots of cos(bL) cosh(bL) = -1 (1.8751, 4.6941, 7.8548) and c_i such that
 phi_i(L) = 1 [A], so delta_i is the modal tip deflection in metres.  The given frequencies
 are the clamped ones (their ratios 1 : 6.25 : 17.56 are the cantilever's 1 : 6.27 : 17.55),
-so K_ff is fixed by them, not by E I [A, SPEC 3(e).2].
+so K_ff is fixed by them, not by E I [A] (docs/models/p002_flexible_link.md (e)).
 
 Not modelled: centrifugal stiffening, large deflections, tip payload (M_p = J_p = 0 [A]),
 motor electrical dynamics (the servo amplifier is a pure gain K_a [A]).
@@ -62,11 +64,12 @@ def cantilever_roots(n: int = N_MODES) -> np.ndarray:
 
 @dataclass(frozen=True)
 class FlexibleLinkParams:
-    """Physical parameters of paper 002's test bed (SPEC.md 3(a)); SI units.
+    """Physical parameters of paper 002's test bed; SI units.
 
     Beam 48 in x 2 in x 1/8 in aluminium [P]; material 6061-T6 [A]; hub and actuator data
-    [A] (SPEC 3(a) table): the servo amplifier maps the controller output u to the hub
-    torque K_a u, which is what makes the paper's PD error comparable to the reference.
+    [A] (docs/models/p002_flexible_link.md (d)): the servo amplifier maps the controller
+    output u to the hub torque K_a u, which is what makes the paper's PD error comparable
+    to the reference.
     """
 
     length: float = 1.2192  # L [m], 48 in [P]
@@ -79,7 +82,7 @@ class FlexibleLinkParams:
     J_h: float = 0.5  # motor + gearbox + hub inertia [kg m^2] [A]
     b_h: float = 1.0  # hub viscous friction [N m s/rad] [A]
     F_c: float = 0.3  # hub Coulomb friction [N m] [A]
-    eps_v: float = 1e-3  # tanh smoothing velocity of sgn in friction [rad/s] [A, SPEC 0]
+    eps_v: float = 1e-3  # tanh smoothing velocity of sgn in friction [rad/s] [A]
     K_a: float = 0.05  # actuator gain [N m per control unit] [A]
     F_e: float = 0.3  # level of the switchable "extra friction term" [N m] [A]
 
@@ -120,7 +123,8 @@ def mode_shapes(x: np.ndarray, L: float, n: int = N_MODES) -> np.ndarray:
 
 
 def modal_matrices(p: FlexibleLinkParams) -> dict[str, np.ndarray | float]:
-    """J_t [kg m^2], h (3,) [kg m], M_ff, K_ff, D_ff (3, 3) from the formulas of SPEC 3(a).
+    """J_t [kg m^2], h (3,) [kg m], M_ff, K_ff, D_ff (3, 3) by the formulas of
+    docs/models/p002_flexible_link.md (a).
 
     The integrals use 64-point Gauss-Legendre quadrature: the integrands are entire
     functions, so this is exact to rounding.
@@ -165,7 +169,8 @@ def pinned_frequencies(p: FlexibleLinkParams) -> np.ndarray:
 
 @njit(cache=True)
 def hub_friction(theta_dot: float, b_h: float, F_c: float, F_e: float, eps_v: float, extra: bool):
-    """F_hub + F_extra [N m], opposing theta_dot [rad/s] (SPEC 3(a), [A]).
+    """F_hub + F_extra [N m], opposing theta_dot [rad/s] [A]
+    (docs/models/p002_flexible_link.md (a)).
 
     F_hub = b_h theta_dot + F_c tanh(theta_dot / eps_v);
     F_extra = F_e tanh(theta_dot / eps_v) + 0.5 F_e theta_dot when switched on.

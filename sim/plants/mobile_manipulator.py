@@ -1,5 +1,5 @@
 """Nonholonomic mobile modular manipulator: a two-wheel platform with a castor and a
-3-DOF arm (paper 004, Li, Liu & Yan 2005; SPEC.md section 5(a), 5(f)).
+3-DOF arm (paper 004, Li, Liu & Yan 2005; model: docs/models/p004_mobile_manipulator.md (a)).
 
 Coordinates [P]:
   zeta = [x_m, y_m, phi_m, phi_L, phi_R, q1, q2, q3] (8,) [m, m, rad, rad x 5]:
@@ -16,18 +16,20 @@ Constrained dynamics (3) [P], reduced by S_bar^T (S_bar^T C lambda = 0, S_bar^T 
 
 Kinematics (2), (4): x = ee position (3,) [m], J = (dx/dzeta) S_bar (3, 5), xdot = J qdot.
 
-The rigid-body model (SPEC 5(f)) is the chain PX -> PY -> RZ (platform, at axle height,
-so its pinocchio configuration is [x_m, y_m, phi_m]), two RevoluteY wheels at
-y = +-dm/2 (left at +dm/2; a positive wheel rotation drives forward, so
-v_wheel = rf phi_dot) and the arm RZ -> RY -> RY with a frame "ee" at the tip of link 3.
+The rigid-body model (docs/models/p004_mobile_manipulator.md (a)) is the chain
+PX -> PY -> RZ (platform, at axle height, so its pinocchio configuration is
+[x_m, y_m, phi_m]), two RevoluteY wheels at y = +-dm/2 (left at +dm/2; a positive wheel
+rotation drives forward, so v_wheel = rf phi_dot) and the arm RZ -> RY -> RY with a frame
+"ee" at the tip of link 3.
 ``build_model`` builds it in pinocchio (poses and cross-checks); the compiled loop uses
 the small numba tree algorithms below (RNEA, CRBA, world-aligned point Jacobian) on the
 same tree, tested against pinocchio's crba, nonLinearEffects and frame Jacobian.
 
-Robot parameters: the paper gives none; the values of SPEC 5(a) are [A] (a Li & Liu-like
-platform with PowerCube-type modules). Rotational inertias of the arm modules are not in
-the SPEC: [A] module 1 is a solid cylinder of radius 0.05 m, links 2-3 uniform rods with
-a radius of 0.04 m. The castor is massless and unconstrained [A], so it is drawn only.
+Robot parameters: the paper gives none; the values of docs/models/p004_mobile_manipulator.md (a) are
+[A] (a Li & Liu-like platform with PowerCube-type modules), including the rotational
+inertias of the arm modules: module 1 is a solid cylinder of radius 0.05 m, links 2-3
+uniform rods with a radius of 0.04 m. The castor is massless and unconstrained [A], so
+it is drawn only.
 """
 
 from __future__ import annotations
@@ -49,16 +51,17 @@ PARENTS = np.array([-1, 0, 1, 2, 2, 2, 5, 6], dtype=np.int64)
 JOINT_TYPES = np.array([PX, PY, RZ, RY, RY, RZ, RY, RY], dtype=np.int64)
 JOINT_NAMES = ("x_m", "y_m", "phi_m", "wheel_L", "wheel_R", "q1", "q2", "q3")
 EE_JOINT = 7
-#: the initial state of SPEC 5(a): arm raised, elbow bent down [A].
+#: the initial state (docs/models/p004_mobile_manipulator.md (a)): arm raised, elbow bent down [A].
 ZETA0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.6, 1.2])
 
 
 @dataclass(frozen=True)
 class MobileManipulatorParams:
-    """Robot parameters (SPEC 5(a), all [A]: the paper gives none). SI units."""
+    """Robot parameters (docs/models/p004_mobile_manipulator.md (a), all [A]: the paper
+    gives none). SI units."""
 
     rf: float = 0.10  # driving-wheel radius [m]
-    dm: float = 0.40  # track, distance between the driving wheels [m] (SPEC 5(e).8)
+    dm: float = 0.40  # track, wheel to wheel [m] (docs/models/p004_mobile_manipulator.md (e))
     m_p: float = 30.0  # platform mass [kg]
     l_G: float = 0.10  # COM ahead of O_m [m]
     h_G: float = 0.10  # COM above the axle [m]
@@ -124,8 +127,9 @@ class MobileManipulatorParams:
 
 
 def build_model(p: MobileManipulatorParams | None = None):
-    """The pinocchio model of SPEC 5(f): PX-PY-RZ platform, two RevoluteY wheels, arm
-    RZ-RY-RY, frame "ee"; gravity (0, 0, -g). Returns (model, ee frame id)."""
+    """The pinocchio model of docs/models/p004_mobile_manipulator.md (a): PX-PY-RZ platform, two
+    RevoluteY wheels, arm RZ-RY-RY, frame "ee"; gravity (0, 0, -g). Returns (model, ee
+    frame id)."""
     import pinocchio as pin
 
     p = p or MobileManipulatorParams()
@@ -505,7 +509,8 @@ def accelerations(Mr, b, tau, J, F, rhs, qdd):
 
 @njit(cache=True)
 def integrate(h, S, qdd, qdot, zeta):
-    """One semi-implicit Euler step (SPEC 0): qdot += h qddot, then zeta += h S_bar qdot."""
+    """One semi-implicit Euler step (docs/models/p004_mobile_manipulator.md (a)):
+    qdot += h qddot, then zeta += h S_bar qdot."""
     for c in range(5):
         qdot[c] += h * qdd[c]
     for a in range(N_JOINTS):

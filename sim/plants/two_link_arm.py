@@ -1,7 +1,7 @@
 """Two-link planar arm in the vertical plane with point masses at the link tips.
 
 Paper 000 (Selmic & Lewis), eqs. (7.1)-(7.2); Lewis, Abdallah & Dawson (1993) [17].
-SPEC.md section 1(a):  M(q) qdd + Vm(q, qdot) qdot + G(q) + F(qdot) + tau_d = tau.
+docs/models/p000_two_link_arm.md (a):  M(q) qdd + Vm(q, qdot) qdot + G(q) + F(qdot) + tau_d = tau.
 
 q = (theta1, theta2) [rad]: theta1 from the horizontal, theta2 relative to link 1.
 Parameters [P]: a1 = 1.1 m, a2 = 1.0 m, m1 = 3 kg, m2 = 2.3 kg; g = 9.8 m/s^2 [A].

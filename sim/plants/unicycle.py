@@ -1,8 +1,9 @@
 """Unicycle mobile robot (Pioneer 2DX) with velocity inputs: De La Cruz & Carelli (2006).
 
-Paper 001 (Rossomando, Soria & Carelli 2013), eqs. (55)-(57), SPEC.md section 2(a).
-The printed equations are missing from the paper's text; the model below is the
-reconstruction of the spec [R] from the cited model (Martins et al. 2008):
+Paper 001 (Rossomando, Soria & Carelli 2013), eqs. (55)-(57); the model page is
+docs/models/p001_unicycle.md (a).
+The printed equations are missing from the paper's text; the model below is
+reconstructed [R] from the cited model (Martins et al. 2008):
 
     x_p_dot = u cos(psi) - a w sin(psi) + delta_x                     (55) kinematics
     y_p_dot = u sin(psi) + a w cos(psi) + delta_y
@@ -18,7 +19,7 @@ toolbox].  delta_u = delta_w = 0 [A]: the dynamic uncertainty is the mismatch of
 the identified parameters theta (Table 1 [P]) between the true and nominal robot.
 
 Kinematic uncertainty (the paper: "functions of slip velocities and orientation";
-the form is SPEC 2(a) [A]):
+the form is an assumption [A], docs/models/p001_unicycle.md (a)):
 
     delta_x = -kappa_s u cos(psi) - nu_lat sin(psi)
     delta_y = -kappa_s u sin(psi) + nu_lat cos(psi),   nu_lat = -kappa_lat u w
@@ -26,15 +27,16 @@ the form is SPEC 2(a) [A]):
 kappa_s = 0.10 (10 % longitudinal slip), kappa_lat = 0.05 s (skid growing with the
 centripetal acceleration u w).
 
-Output y = [x_p, y_p] has relative degree 2 in each channel (SPEC 2(a), eq. (58)):
+Output y = [x_p, y_p] has relative degree 2 in each channel (eq. (58)):
 
     y_ddot = A(x) + B(x) v_ref     (slip-free part; the controllers use nominal theta)
     B = [[cos psi / th1, -a sin psi / th2], [sin psi / th1, a cos psi / th2]],
     det B = a / (th1 th2) != 0   (Assumption 4 of the paper).
 
-Pinocchio is not used (SPEC 2(f)): the model is phenomenological (theta lumps motor,
-PD-loop and mass properties), with no multibody part.  The 3D view of the robot is
-``unicycle_bodies`` (what is drawn) and ``unicycle_poses`` (where, from the state).
+Pinocchio is not used (docs/models/p001_unicycle.md (f)): the model is phenomenological
+(theta lumps motor, PD-loop and mass properties), with no multibody part.  The 3D view of
+the robot is ``unicycle_bodies`` (what is drawn) and ``unicycle_poses`` (where, from the
+state).
 """
 
 from __future__ import annotations
@@ -129,7 +131,8 @@ def output_rate(x, a, out):
 @njit(cache=True, error_model="numpy", nogil=True)
 def drift_and_gain(x, theta, a, A, B):
     """A(x) (2,) [m/s^2] and B(x) (2, 2) of y_ddot = A + B v_ref for parameters theta
-    (SPEC 2(a), the Lie derivatives (58) [P/R]); slip is not part of this model."""
+    (the Lie derivatives (58) [P/R], docs/models/p001_unicycle.md (a)); slip is not part
+    of this model."""
     psi, u, w = x[2], x[3], x[4]
     c, s = np.cos(psi), np.sin(psi)
     th1, th2, th3, th4, th5, th6 = theta[0], theta[1], theta[2], theta[3], theta[4], theta[5]

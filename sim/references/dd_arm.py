@@ -1,4 +1,4 @@
-"""Paper 003's moves and load schedule for the 3-DOF DD arm (SPEC 4(c)).
+"""Paper 003's moves and load schedule for the 3-DOF DD arm (docs/models/p003_dd_arm.md (c)).
 
     PointToPoint.evaluate(t (T,)) -> (q_r, qd_r, qdd_r), each (T, 3) [rad, rad/s, rad/s^2]
     LoadSchedule.evaluate(t (T,), mode) -> (T,) int64: 1 while the 4.7 kg load is attached
@@ -21,7 +21,7 @@ LOAD_MODES = ("schedule", "on", "off")  # on the events, always attached, never
 @dataclass
 class PointToPoint(Reference):
     """Point-to-point moves, the same for all joints [P] (Fig. 2), trapezoidal velocity
-    with a constant-velocity part [P]; numbers [A] (SPEC 4(c)).
+    with a constant-velocity part [P]; numbers [A] (docs/models/p003_dd_arm.md (c)).
 
     q_c : (3,) start position [rad]; amplitude : (3,) [rad]; a_max [rad/s^2];
     v_max [rad/s]; starts : move start times [s], alternating out (0 -> A) and back.
@@ -88,7 +88,7 @@ class PointToPoint(Reference):
 @dataclass
 class LoadSchedule:
     """The 4.7 kg load [P]: attached / released at the ``events`` times [s], attach
-    first [A: 3, 11, 19 s, in dwells, SPEC 4(c)]."""
+    first [A: 3, 11, 19 s, in dwells, docs/models/p003_dd_arm.md (c)]."""
 
     events: tuple[float, ...] = (3.0, 11.0, 19.0)
 

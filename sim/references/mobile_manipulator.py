@@ -1,6 +1,8 @@
 """The mobile manipulator's task-space path and the push on its hand (paper 004, Li, Liu &
 Yan 2005). The values (the paper's or the assumptions [A]) are the system's parameter
 table, sim/systems/mobile_manipulator.py: these classes hold no defaults of their own.
+
+Model: docs/models/p004_mobile_manipulator.md (c).
 """
 
 from __future__ import annotations

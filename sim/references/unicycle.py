@@ -1,5 +1,6 @@
 """Paths of paper 001's unicycle (Rossomando, Soria & Carelli 2013): the point of
 interest's desired position y_ref = (x_ref, y_ref) [m] as a function of time [s].
+Model: docs/models/p001_unicycle.md (c).
 
     ref.evaluate(t (T,)) -> (y_ref, y_ref_dot, y_ref_ddot), each (T, 2)
 """

@@ -13,8 +13,9 @@ One step of length dt at t_k (semi-implicit, Moreau-type; see sim/friction.py):
 Row k of the output holds the signals at t_k; tau and the friction torque are the ones
 acting over [t_k, t_k + dt).
 
-Assumptions [A] (SPEC 1): q(0) = qdot(0) = 0 unless the reference starts elsewhere
-(the sinusoid starts on its trajectory); tau_d = 0; V1(0) ~ U(-1, 1) from the seed.
+Assumptions [A] (docs/models/p000_two_link_arm.md (e)): q(0) = qdot(0) = 0 unless the
+reference starts elsewhere (the sinusoid starts on its trajectory); tau_d = 0;
+V1(0) ~ U(-1, 1) from the seed.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 The same equations and the same stepping scheme, written for clarity instead of speed:
 it is the baseline of bench/sim_speed.py and a cross-check of the compiled kernel
 (tests/sim/test_baselines.py).  Also the smoothed right-hand side used with scipy's
-solve_ivp (friction sgn -> tanh(v/eps), SPEC 0), which cannot integrate the set-valued law.
+solve_ivp (friction sgn -> tanh(v/eps)), which cannot integrate the set-valued law
+(docs/models/p000_two_link_arm.md (e) A11).
 """
 
 from __future__ import annotations

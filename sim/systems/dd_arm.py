@@ -3,19 +3,22 @@ computed torque ("ct"), the CT-like adaptive FLS ("fls") or sliding mode + NN ("
 
 Plant: sim/plants/dd_arm.py, eq. (1) with friction (10); controllers:
 sim/controllers/dd_arm_control.py, (6)-(9), (18)-(29), (30)-(57); moves and load
-schedule: sim/references/dd_arm.py.  SPEC.md section 4.
+schedule: sim/references/dd_arm.py.  Model: docs/models/p003_dd_arm.md.
 
 One kernel step is one controller sample Ts (1 ms [A]); inside it the plant takes
-``substeps`` = 4 semi-implicit steps of dt = Ts/4 [SPEC 0] with the torque held (ZOH):
+``substeps`` = 4 semi-implicit steps of dt = Ts/4 [A] with the torque held (ZOH),
+as docs/models/p003_dd_arm.md (a) describes:
   1. measure: theta (optionally quantised to 2 pi / 2^16 [A]); theta_d by backward
      difference of the measured positions over Ts [P/A];
   2. controller torque, clipped to the motor limits (220, 160, 60) N m [P];
   3. per substep: v_free = v + dt M^-1 (T - h - G), then the exact set-valued friction
      update of sim/friction.py (model "coulomb_viscous": |F| = L_f + b |v|, the sign
      set-valued at the end of the step, so a joint holding less than L_f stays at rest
-     instead of creeping; SPEC 0 allows this instead of tanh(v/1e-2)); q += dt v.
+     instead of creeping, which a tanh(v/1e-2) smoothing would let it do:
+     docs/models/p003_dd_arm.md (a)); q += dt v.
 The load is attached or released at the start of a sample (a step in the link-3 inertia;
-the paper attaches it at standstill [P], on the schedule of SPEC 4(c) [A]).
+the paper attaches it at standstill [P], on the schedule [A] of
+docs/models/p003_dd_arm.md (c)).
 Row k holds the signals at t_k; tau is the torque acting over [t_k, t_k + Ts).
 Tip error (11): |FK(theta_r) - FK(theta)| in mm.
 """

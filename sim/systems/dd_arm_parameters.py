@@ -2,9 +2,9 @@
 
 The direct-drive arm under computed torque ("ct"), the adaptive fuzzy system ("fls") and
 sliding mode + NN ("smnn"); equations of the paper as cited in each doc, [P] the paper's
-value, [A] an assumption, [R] a reconstruction (SPEC.md section 4). The gains Kp and Kv
-have one paper value per controller kind: ``TABLES[kind]`` is the table with that
-kind's defaults.
+value, [A] an assumption, [R] a reconstruction (docs/models/p003_dd_arm.md (d)). The
+gains Kp and Kv have one paper value per controller kind: ``TABLES[kind]`` is the table
+with that kind's defaults.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ TABLE = Table("dd_arm", [
               doc="velocity gain Kv" + _J + " [P] (CT's is printed as a second Kp list; "
                   "critical damping (9) [R])"),
     *(Spec(f"controller.{key}", value, lo=0.0, hi=3.0, controllers=_CT,
-           doc=f"CT model {what} / true, 1 = exact (SPEC 4(b).1) [A]")
+           doc=f"CT model {what} / true, 1 = exact (docs/models/p003_dd_arm.md (b)) [A]")
       for key, value, what in (("m2_scale", 0.85, "link-2 mass"), ("c2_scale", 0.90,
                                "link-2 COM distance"), ("m3_scale", 0.85, "link-3 mass"),
                                ("I2_scale", 0.8, "link-2 inertia"),
@@ -113,7 +113,8 @@ TABLE = Table("dd_arm", [
     Spec("load.mode", "schedule", kind="choice", choices=LOAD_MODES,
          doc="the load on the schedule's events, always on, or never"),
     Spec("substeps", 4, kind="int", lo=1, hi=64, live=False,
-         doc="plant steps per controller sample, dt = Ts / substeps [SPEC 0]"),
+         doc="plant steps per controller sample, dt = Ts / substeps [A] "
+             "(docs/models/p003_dd_arm.md (a))"),
 ])  # fmt: skip
 #: The table of each controller kind: its gains' defaults (``KindSpec``) filled in.
 TABLES = {k: Table(TABLE.system, [s.for_kind(k) if isinstance(s, KindSpec) else s

@@ -1,19 +1,22 @@
 """Paper 002 closed loop: a single flexible link under PD, PID or PD + NN, each with the
-fast flexible-mode loop (Gutierrez, Lewis & Lowe 1998; SPEC.md section 3).
+fast flexible-mode loop (Gutierrez, Lewis & Lowe 1998).
+Model: docs/models/p002_flexible_link.md.
 
 Plant: sim/plants/flexible_link.py, eq. (1) with three assumed modes; controllers:
 sim/controllers/flexible_link_control.py, (6), (17), (33)-(35) and the PD/PID laws of
 Sec. IV-B (``control_sample``).  One compiled kernel advances plant, controller and
 weights together.
 
-Timing (SPEC 3(a), 3(f)) [P]: the plant is integrated with RK4 at h = dt / substeps
-(5e-4 s by default); the controller samples every Ts = 5 ms and holds u (ZOH).  A row of
-the output (one ``step``) is dt = 1 ms = two RK4 steps [A: a display/recording rate; it
-changes nothing in the dynamics], so the controller runs every Ts/dt = 5 rows, i.e.
-every 10 plant steps.  Row k holds the signals at t_k and the u acting over [t_k, t_k+dt).
+Timing (docs/models/p002_flexible_link.md (d)): the plant is integrated with RK4 at
+h = dt / substeps (5e-4 s by default [A]); the controller samples every Ts = 5 ms [P] and
+holds u (ZOH).  A row of the output (one ``step``) is dt = 1 ms = two RK4 steps [A: a
+display/recording rate; it changes nothing in the dynamics], so the controller runs every
+Ts/dt = 5 rows, i.e. every 10 plant steps.  Row k holds the signals at t_k and the u
+acting over [t_k, t_k+dt).
 
 At a controller sample t_j (test-bed practice, Sec. IV-A [P]):
-  1. measure theta and q_f,i = delta_i / L (i = 1, 2) [A, SPEC 3(a)];
+  1. measure theta and q_f,i = delta_i / L (i = 1, 2) [A]
+     (docs/models/p002_flexible_link.md (a));
   2. velocities by backward difference over Ts: theta_dot ~ (theta_j - theta_{j-1}) / Ts,
      likewise q_f_dot [P]; at the first sample the previous sample is the current one;
   3. e = q_d - theta (19), e_dot = q_d_dot - theta_dot_est, r = e_dot + Lambda e (20);
@@ -24,9 +27,10 @@ At a controller sample t_j (test-bed practice, Sec. IV-A [P]):
      lag [A]; the output h_hat_j then uses W_j, V_j;
   5. u = u_bar + u_F (6), held until the next sample; the hub torque is K_a u [A].
 
-Assumptions [A] (SPEC 3): the link starts at rest, theta = delta = 0; no saturation of
-u (the paper gives none); only modes 1 and 2 are measured and fed back [P] while the
-plant has three [P]; all NN weights start at zero [P], so the run has no randomness.
+Assumptions [A] (docs/models/p002_flexible_link.md (e)): the link starts at rest,
+theta = delta = 0; no saturation of u (the paper gives none); only modes 1 and 2 are
+measured and fed back [P] while the plant has three [P]; all NN weights start at zero
+[P], so the run has no randomness.
 """
 
 from __future__ import annotations
@@ -87,20 +91,21 @@ _NN, _PID = ("nn",), ("pid",)
 #: Every parameter of paper 002's closed loop, declared once (sim/parameters.py).
 TABLE = Table("flexible_link", [
     Spec("plant.J_h", _PLANT.J_h, lo=0.01, hi=20.0, unit="kg m^2",
-         doc="motor + gearbox + hub inertia J_h [A] (SPEC 3(a))"),
+         doc="motor + gearbox + hub inertia J_h [A] (docs/models/p002_flexible_link.md (d))"),
     Spec("plant.K_a", _PLANT.K_a, lo=0.001, hi=10.0, unit="N m/cmd",
-         doc="actuator gain: hub torque = K_a u [A] (SPEC 3(a))"),
+         doc="actuator gain: hub torque = K_a u [A] (docs/models/p002_flexible_link.md (d))"),
     Spec("plant.damping_ratio", _PLANT.damping_ratios[0], lo=0.0, hi=1.0, live=False,
-         doc="structural damping ratio zeta_i of every mode [A] (SPEC 3(a))"),
+         doc="structural damping ratio zeta_i of every mode [A] "
+             "(docs/models/p002_flexible_link.md (d))"),
     Spec("friction.extra", False, kind="bool",
          doc="the paper's switchable extra friction term (Sec. IV-C), "
              "F_e tanh(qdot/eps) + 0.5 F_e qdot [A]"),
     Spec("friction.F_e", _PLANT.F_e, lo=0.0, hi=10.0, unit="N m",
-         doc="extra friction level F_e [A] (SPEC 3(e).5)"),
+         doc="extra friction level F_e [A] (docs/models/p002_flexible_link.md (e))"),
     Spec("friction.F_c", _PLANT.F_c, lo=0.0, hi=10.0, unit="N m",
-         doc="hub Coulomb friction F_c [A] (SPEC 3(a))"),
+         doc="hub Coulomb friction F_c [A] (docs/models/p002_flexible_link.md (d))"),
     Spec("friction.b_h", _PLANT.b_h, lo=0.0, hi=20.0, unit="N m s/rad",
-         doc="hub viscous friction b_h [A] (SPEC 3(a))"),
+         doc="hub viscous friction b_h [A] (docs/models/p002_flexible_link.md (d))"),
     Spec("controller.Kv", 36.0, lo=0.0, hi=1e3, unit="cmd s/rad",
          doc="PD gain Kv (33), 36 in Sec. IV-B"),
     Spec("controller.Lambda", 200.0 / 36.0, lo=0.0, hi=1e3, unit="1/s",
@@ -137,7 +142,8 @@ TABLE = Table("flexible_link", [
     Spec("Ts", 5e-3, lo=1e-5, hi=0.1, unit="s", live=False,
          doc="controller sample period, 5 ms on the test bed (Sec. IV-A); a multiple of dt"),
     Spec("substeps", 2, kind="int", lo=1, hi=20, live=False,
-         doc="RK4 plant steps per output row: h = dt/2 = 5e-4 s [P] (SPEC 3(f))"),
+         doc="RK4 plant steps per output row: h = dt/2 = 5e-4 s [A] "
+             "(docs/models/p002_flexible_link.md (d))"),
     # 25: the beam bends by 4-7 mm at the tip in the 0.05 sin(pi t) lessons; drawn 25
     # times it bows by ~10 px in the lesson page's view (10 times: ~4 px, unseen).
     Spec("view.exaggeration", 25.0, lo=0.0, hi=200.0,

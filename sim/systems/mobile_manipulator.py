@@ -1,5 +1,5 @@
 """Paper 004 closed loop: the redundant nonholonomic mobile modular manipulator under the
-task-space ANNC (Li, Liu & Yan 2005; SPEC.md section 5).
+task-space ANNC (Li, Liu & Yan 2005; model: docs/models/p004_mobile_manipulator.md).
 
 Plant: sim/plants/mobile_manipulator.py, reduced dynamics (3) with the projection
 S_bar of (1) and an external force F_ext on the end effector; controller: (7), (9)-(12),
@@ -10,30 +10,32 @@ Time: rows every ``dt`` (1 ms), each integrated in ``substeps`` steps of h = dt 
 (2: h = 0.5 ms); the reference and the force are sampled at every step, on the grid m h.
 An explicit step needs h < 2 lambda_min / (K_P + K/phi_b) ~ 8e-5 s here: the helix drives
 the arm close to its stretched pose (q3 ~ 0), where the smallest task-space inertia (the
-roll of the stretched arm about itself) falls to 0.012 from 0.072 at t = 0, and the
-h <= 2e-4 s of SPEC 0 and 5(b) chatters at the Nyquist rate. So the step is *linearly
+roll of the stretched arm about itself) falls to 0.012 from 0.072 at t = 0, and an
+explicit step of h = 2e-4 s chatters at the Nyquist rate. So the step is *linearly
 implicit in the velocity feedback* of (12) (``add_velocity_feedback`` in
 sim/controllers/annc.py): a numerical method, not a change of the law, switched by
-``implicit_feedback``. At h = 0.5 ms the end-effector error stays within 0.2 mm of the
+``implicit_feedback``. At h = 0.5 ms the end-effector error stays within 0.1 mm of the
 explicit h = 50 us run over the 10 s helix (tests/sim/test_paper004.py); explicit, the
 scheme needs substeps = 20. The plant, the PID and the robust terms run at h; the network
 (9)-(10) and its adaptation (15) at the row rate with a held output [A]
 (``controller.sampled_network``). Row k holds the signals at t_k = k dt; tau is the
 torque applied over [t_k, t_k + h).
 
-One step of length h (semi-implicit Euler, SPEC 0):
+One step of length h (semi-implicit Euler, docs/models/p004_mobile_manipulator.md (a)):
   1. kinematics at zeta: x, J = (dx/dzeta) S_bar (3, 5); the null-space basis J_aleph
-     (5, 2) aligned with the previous one (sim/controllers/annc.py, SPEC 5(b));
+     (5, 2) aligned with the previous one (sim/controllers/annc.py,
+     docs/models/p004_mobile_manipulator.md (b));
   2. x_E = [x; x_aleph], xdot_E = [J qdot; J_aleph^T qdot], e, r (7); network (9)-(10);
      tau (12);
   3. qddot from (S_bar^T H S_bar + h J_E^T K_eff J_E) qddot = tau + J^T F_ext
      - S_bar^T (H S_bar_dot qdot + V zeta_dot + G)  (the h term: see above);
   4. weights and int r by forward Euler; qdot <- qdot + h qddot; zeta <- zeta + h S_bar
-     qdot; x_aleph <- x_aleph + h J_aleph^T qdot (x_aleph integrated as a state, SPEC 5(a)).
+     qdot; x_aleph <- x_aleph + h J_aleph^T qdot (x_aleph integrated as a state).
 
-Assumptions [A]: the robot of SPEC 5(a); zeta(0) = ZETA0 = [0, 0, 0, 0, 0, 0, -0.6, 1.2],
-qdot(0) = 0; x_aleph(0) = 0 and x_aleph_d = 0 (min qdot^T qdot, SPEC 5(b)); the helix, the
-push and the controller's additions: ``TABLE``.
+Assumptions [A]: the robot of docs/models/p004_mobile_manipulator.md (a); zeta(0) = ZETA0 =
+[0, 0, 0, 0, 0, 0, -0.6, 1.2], qdot(0) = 0; x_aleph(0) = 0 and x_aleph_d = 0 (min
+qdot^T qdot, docs/models/p004_mobile_manipulator.md (b)); the helix, the push and the
+controller's additions: ``TABLE`` and docs/models/p004_mobile_manipulator.md (e).
 """
 
 from __future__ import annotations
@@ -83,15 +85,17 @@ _FORCE = "component of the external force on the end effector, world frame"
 #: Every parameter of paper 004's closed loop, declared once (sim/parameters.py).
 TABLE = Table("mobile_manipulator", [
     Spec("plant.g", 9.81, lo=0.0, hi=20.0, unit="m/s^2",
-         doc="gravity along -z (SPEC 5(a)) [A]; the controller is never told"),
-    Spec("reference.radius", 0.2, lo=0.0, hi=0.4, unit="m", doc="helix radius a (SPEC 5(c)) [A]"),
+         doc="gravity along -z [A] (docs/models/p004_mobile_manipulator.md (a)); the "
+             "controller is never told"),
+    Spec("reference.radius", 0.2, lo=0.0, hi=0.4, unit="m",
+         doc="helix radius a [A] (docs/models/p004_mobile_manipulator.md (c))"),
     Spec("reference.omega", 0.2 * math.pi, lo=0.0, hi=3.0, unit="rad/s",
-         doc="helix rate w, one loop in 10 s (SPEC 5(c)) [A]"),
+         doc="helix rate w, one loop in 10 s [A] (docs/models/p004_mobile_manipulator.md (c))"),
     Spec("reference.rise", 0.02, lo=-0.1, hi=0.1, unit="m/s",
-         doc="helix rise c (SPEC 5(c)) [A]"),
+         doc="helix rise c [A] (docs/models/p004_mobile_manipulator.md (c))"),
     Spec("reference.initial_error", 0.0, kind="vector", width=3, lo=-0.2, hi=0.2, unit="m",
-         doc="initial end-effector error e_0, shifts the helix (SPEC 5(c): 0, or a 2 cm "
-             "option) [A]"),
+         doc="initial end-effector error e_0, shifts the helix; 0 by default [A] "
+             "(docs/models/p004_mobile_manipulator.md (c))"),
     Spec("force.enabled", True, kind="bool",
          doc="the external force on the end effector acts (Fig. 3c-d) [P]"),
     Spec("force.fx", 0.0, lo=-50.0, hi=50.0, unit="N", doc=f"x {_FORCE}"),
@@ -114,14 +118,16 @@ TABLE = Table("mobile_manipulator", [
     Spec("controller.Gamma", 0.01, lo=0.0, hi=1e3, doc="learning rate Gamma of (15) (Sec. 4) [P]"),
     Spec("controller.phi_b", 0.2, lo=0.0, hi=10.0, unit="m/s",
          doc="boundary layer sat(r / phi_b) in place of the paper's sgn(r) in (12) [A] "
-             "(SPEC 5(b): sgn chatters at any practical step); 0: the paper's sgn"),
+             "(sgn chatters at any practical step: docs/models/p004_mobile_manipulator.md (b)); 0: "
+             "the paper's sgn"),
     Spec("controller.inputs", "raw", kind="choice", choices=("raw", "normalised"),
-         doc="network inputs (9): raw, the paper's 28 [P]; normalised, SPEC 5(d) [A]"),
+         doc="network inputs (9): raw, the paper's 28 [P]; normalised [A] "
+             "(docs/models/p004_mobile_manipulator.md (b))"),
     Spec("controller.nn", True, kind="bool",
          doc="the networks (9)-(10) and (15) on [P]; off: the PID + robust terms alone"),
     Spec("controller.knows_force", False, kind="bool",
          doc="the -J^T F_ext term of (12) [P] (a force sensor); off: the force is unknown "
-             "to the controller [A] (SPEC 5(e).3)"),
+             "to the controller [A] (docs/models/p004_mobile_manipulator.md (e))"),
     Spec("controller.self_motion_control", True, kind="bool",
          doc="control the self-motion x_aleph [P]; off: its rows of (12) are dropped, "
              "u[3:] = 0, and its networks do not learn (a what-if)"),
@@ -130,9 +136,11 @@ TABLE = Table("mobile_manipulator", [
              "output held over the substeps [A]; off: at every step h, as the paper's "
              "continuous law"),
     Spec("controller.w_ih_range", 0.2, lo=0.0, hi=10.0, live=False,
-         doc="initial input weights W_ih(0) ~ U(-a, a) (SPEC 5(b)) [A]"),
+         doc="initial input weights W_ih(0) ~ U(-a, a) [A] "
+             "(docs/models/p004_mobile_manipulator.md (b))"),
     Spec("controller.th_h_range", 1.0, lo=0.0, hi=10.0, live=False,
-         doc="initial hidden thresholds th_h(0) ~ U(-a, a) (SPEC 5(b)) [A]"),
+         doc="initial hidden thresholds th_h(0) ~ U(-a, a) [A] "
+             "(docs/models/p004_mobile_manipulator.md (b))"),
 ])  # fmt: skip
 
 # The kernel's parameter vector: these specs in this order.

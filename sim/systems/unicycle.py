@@ -1,10 +1,11 @@
 """Paper 001 closed loop: a Pioneer 2DX unicycle tracking a figure eight.
 
-Rossomando, Soria & Carelli (2013), SPEC.md section 2.  Plant: sim/plants/unicycle.py,
-(55)-(57) with Table 1 and the slip model [A]; controllers: FLC (12), the Martins et al.
-(2008) adaptive dynamic controller and the ANSMC (8), (23)-(30) with the RBF compensator
-(25)-(27) and its adaptation (51)-(54), from sim/controllers/unicycle_control.py and
-sim/approximators/rbf.py; the path: sim/references/unicycle.py.
+Rossomando, Soria & Carelli (2013).  Model: docs/models/p001_unicycle.md.  Plant:
+sim/plants/unicycle.py, (55)-(57) with Table 1 and the slip model [A]; controllers: FLC
+(12), the Martins et al. (2008) adaptive dynamic controller and the ANSMC (8), (23)-(30)
+with the RBF compensator (25)-(27) and its adaptation (51)-(54), from
+sim/controllers/unicycle_control.py and sim/approximators/rbf.py; the path:
+sim/references/unicycle.py.
 
 Time: the plant is integrated with RK4 at dt (0.01 s); the controller runs every
 n_sub = Ts / dt plant steps (Ts = 0.1 s, the Pioneer cycle [A]) and its command is held
@@ -14,9 +15,10 @@ computes v_ref, saturates it, and steps its adaptive states with forward Euler o
 Row k of the output holds the state at t_k and the command acting over [t_k, t_k + dt);
 S, v_N, Delta are the values of the latest controller sample.  Sign (7): e = y - y_ref.
 
-Assumptions (SPEC 2) beyond those of ``TABLE``: the RBF network of
-sim/controllers/unicycle_control.py starts at w(0) = phi(0) = 0 and the Martins estimate
-at the nominal theta [A].  Nothing is random: the seed changes nothing in this system.
+Assumptions (docs/models/p001_unicycle.md (e)) beyond those of ``TABLE``: the RBF
+network of sim/controllers/unicycle_control.py starts at w(0) = phi(0) = 0 and the
+Martins estimate at the nominal theta [A].  Nothing is random: the seed changes nothing
+in this system.
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ from adaptlab.sim.simulate import (
 )
 
 KINDS = {"flc": 0, "martins": 1, "ansmc": 2}
-DT = 0.01  # [s] the plant's RK4 step (the paper's simulation)
+DT = 0.01  # [s] the plant's RK4 step [A]: the paper gives none (docs/models/p001_unicycle.md (d))
 _FLC_ANSMC, _ANSMC, _MARTINS = ("flc", "ansmc"), ("ansmc",), ("martins",)
 _ROBOTS = tuple(ROBOTS)
 
@@ -106,9 +108,9 @@ TABLE = Table("unicycle", [
     Spec("controller.network", True, kind="bool", controllers=_ANSMC,
          doc="RBF compensator v_N (25) on (off: v_N = 0, the weights frozen)"),
     Spec("controller.lambda_w", 5.0, lo=0.0, hi=100.0, controllers=_ANSMC,
-         doc="learning rate of w (51) [A: the spec's range 2 .. 5]"),
+         doc="learning rate of w (51) [A: the top of the range 2 .. 5 considered]"),
     Spec("controller.lambda_phi", 0.1, lo=0.0, hi=10.0, controllers=_ANSMC,
-         doc="learning rate of phi (52) [A: the spec's range 0 .. 0.5]"),
+         doc="learning rate of phi (52) [A: within the range 0 .. 0.5 considered]"),
     Spec("controller.lambda_c", 0.0, lo=0.0, hi=1.0, controllers=_ANSMC,
          doc="learning rate of the centres (54) [A: fixed]"),
     Spec("controller.lambda_eta", 0.0, lo=0.0, hi=1.0, controllers=_ANSMC,

@@ -1,4 +1,8 @@
-"""Paper 000's headline claims and the behaviour of the live closed loop."""
+"""Paper 000's headline claims and the behaviour of the live closed loop.
+
+The claims, and where the lab's result is weaker than the paper's:
+docs/models/p000_two_link_arm.md (g).
+"""
 
 import numpy as np
 import pytest

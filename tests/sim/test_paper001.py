@@ -1,11 +1,12 @@
 """Paper 001 (Rossomando, Soria & Carelli 2013): the claims of Sec. 7 and the checks
 particular to this closed loop (the generic contract is tests/test_conformance.py).
-Runs use the spec's dt = 0.01 s and Ts = 0.1 s over the 150 s of Figs. 5-6.
+Runs use the lab's dt = 0.01 s and Ts = 0.1 s over the 150 s of Figs. 5-6; the model,
+its assumptions and what these tests measure: docs/models/p001_unicycle.md.
 
 Nothing in this system is random (the seed changes nothing), so a claim is checked over
 draws of what the paper leaves open instead: ``uncertain(seed)`` moves the start by up
-to 0.1 m and 0.3 rad from the spec's x(0) and draws the slip kappa_s in [0.05, 0.15],
-kappa_lat in [0.025, 0.075] s; seed 0 is the spec's values.  SEEDS: ten draws.
+to 0.1 m and 0.3 rad from the default x(0) and draws the slip kappa_s in [0.05, 0.15],
+kappa_lat in [0.025, 0.075] s; seed 0 is the defaults.  SEEDS: ten draws.
 """
 
 from typing import Any
@@ -43,7 +44,7 @@ RUNS = {  # run name -> (controller kind, values)
 
 
 def uncertain(seed: int) -> dict[str, Any]:
-    """The start and the slip, drawn from ``seed`` (seed 0: the spec's values)."""
+    """The start and the slip, drawn from ``seed`` (seed 0: the defaults)."""
     if seed == 0:
         return {}
     rng = np.random.default_rng(seed)
@@ -124,7 +125,7 @@ def test_flc_and_martins_as_they_really_are(runs):
 
 
 def test_martins_estimate_winds_up_from_a_heading_below_zero():
-    """The wind-up of the test above, from the spec's start turned by -0.1 rad: theta_hat_2
+    """The wind-up of the test above, from the default start turned by -0.1 rad: theta_hat_2
     grows past 10 times its start, w_ref saturates over 90 % of the run, and Martins'
     mean ||e|| ends above 1.5 times FLC's (measured 90 vs 39 mm)."""
     x0 = X0.copy()
@@ -139,9 +140,10 @@ def test_martins_estimate_winds_up_from_a_heading_below_zero():
                          ids=["slip", "no_slip"])  # fmt: skip
 def test_rbf_compensator_lowers_the_error(runs, slip, whole, last):
     """The RBF network lowers the ANSMC's error beyond what the surface and K_S S do
-    (SPEC 2(d)), in each of the 10 draws: network on / off below 0.85 with slip and 0.95
-    without over 150 s (measured at most 0.78 and 0.90; seed 0: 7.0 vs 10.4 mm, 2.5 vs
-    2.9 mm), and on the last lap, learning done, below 0.75 and 0.6 (measured 0.65, 0.48)."""
+    (docs/models/p001_unicycle.md (g)), in each of the 10 draws: network on / off below
+    0.85 with slip and 0.95 without over 150 s (measured at most 0.78 and 0.90; seed 0:
+    7.0 vs 10.4 mm, 2.5 vs 2.9 mm), and on the last lap, learning done, below 0.75 and
+    0.6 (measured 0.65, 0.48)."""
     for seed in SEEDS:
         on, off = _mean(runs, "ansmc", seed, slip), _mean(runs, "ansmc_no_network", seed, slip)
         assert on < whole * off, f"seed {seed}: on {on * 1e3:.2f} mm, off {off * 1e3:.2f} mm"

@@ -1,7 +1,7 @@
 """Paper 002 (Gutierrez, Lewis & Lowe 1998): the flexible-link model and the headline
-claims of PD, PID and PD + NN (SPEC.md section 3), each over the 6 seeds of SEEDS (the
-assumed test-bed data perturbed, see below) with the margin its docstring states. The
-generic Simulation contract is tests/test_conformance.py's."""
+claims of PD, PID and PD + NN (docs/models/p002_flexible_link.md (g)), each over the 6
+seeds of SEEDS (the assumed test-bed data perturbed, see below) with the margin its
+docstring states. The generic Simulation contract is tests/test_conformance.py's."""
 
 import math
 
@@ -31,9 +31,10 @@ STEP = Step(np.array([0.05]), np.zeros(1), 0.5)
 
 # The closed loop has no randomness (all weights start at zero [P]), so the seed changes
 # nothing (test_the_seed_changes_nothing). What the claims can depend on is the test-bed
-# data the paper does not give, SPEC 3(a) [A]: a claim test runs every seed of SEEDS, where
-# seed 0 is the SPEC's values and seed s > 0 scales each assumed value below by its own
-# factor U(0.8, 1.2) drawn from default_rng(s).
+# data the paper does not give, the assumptions [A] listed in
+# docs/models/p002_flexible_link.md (d): a claim test runs every seed of SEEDS, where seed
+# 0 is the default values and seed s > 0 scales each assumed value below by its own factor
+# U(0.8, 1.2) drawn from default_rng(s).
 SEEDS = range(6)
 ASSUMED = ("plant.J_h", "plant.K_a", "plant.damping_ratio", "friction.b_h", "friction.F_c",
            "friction.F_e")  # fmt: skip

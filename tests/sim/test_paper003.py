@@ -1,13 +1,13 @@
 """Paper 003's headline claims on the DD arm, and its paper-specific checks.
 
-Claims (SPEC 4(d)): tip error (11) during motion and at standstill FLS < SM-NN < CT;
-CT's error rises with the load and stays high until it is released; both adaptive
-controllers hold the error small after each load change (the FLS also brings it back
-down; SM-NN sometimes sticks a fraction of a mrad off); torques stay within the motor
-limits.  Dynamics: the numba RNEA equals pinocchio to 1e-9.  Each claim holds on every
-seed of SEEDS (the random initial consequents and NN weights); CT draws nothing from the
-seed (checked), so one CT run serves all.  The generic contract (replay, live == batch,
-ranges, poses rigid, ...) is tests/test_conformance.py.
+Claims (docs/models/p003_dd_arm.md (g)): tip error (11) during motion and at standstill
+FLS < SM-NN < CT; CT's error rises with the load and stays high until it is released;
+both adaptive controllers hold the error small after each load change (the FLS also
+brings it back down; SM-NN sometimes sticks a fraction of a mrad off); torques stay
+within the motor limits.  Dynamics: the numba RNEA equals pinocchio to 1e-9.  Each claim
+holds on every seed of SEEDS (the random initial consequents and NN weights); CT draws
+nothing from the seed (checked), so one CT run serves all.  The generic contract (replay,
+live == batch, ranges, poses rigid, ...) is tests/test_conformance.py.
 """
 
 import numpy as np
@@ -87,7 +87,8 @@ def test_numba_dynamics_equal_pinocchio(r_load):
 
 
 def test_substitute_matches_the_spec_calibration():
-    """Max gravity torques 40 / 2.9 N m unloaded and 66 / 10 N m loaded (SPEC 4(a))."""
+    """Max gravity torques 40 / 2.9 N m unloaded and 66 / 10 N m loaded
+    (docs/models/p003_dd_arm.md (a))."""
     p = DDArmParams()
     q = np.array([0.0, 0.0, 0.0])  # arm horizontal: the largest gravity torques
     _, _, G0 = dynamics_terms(p, q, np.zeros(3))

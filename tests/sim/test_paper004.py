@@ -1,5 +1,6 @@
 """Paper 004 (Li, Liu & Yan 2005): the mobile manipulator's dynamics against pinocchio,
-and the ANNC's claims on the helix with a 1 N push at t = 2 s (SPEC.md section 5)."""
+and the ANNC's claims on the helix with a 1 N push at t = 2 s
+(docs/models/p004_mobile_manipulator.md (g))."""
 
 import numpy as np
 import pinocchio as pin
@@ -25,7 +26,8 @@ from adaptlab.sim.simulate import run
 from adaptlab.sim.systems.mobile_manipulator import MobileManipulatorSimulation
 
 P = MobileManipulatorParams()
-NORMALISED = {"controller.inputs": "normalised", "controller.Gamma": 1.0}  # [A] SPEC 5(d)
+# [A] docs/models/p004_mobile_manipulator.md (b)
+NORMALISED = {"controller.inputs": "normalised", "controller.Gamma": 1.0}
 NN_OFF = {"controller.nn": False}
 SEEDS = (0, 1, 2, 3, 4)  # the initial weights; the network-off runs do not depend on them
 CASES = {"literal": {}, "normalised": NORMALISED}
@@ -92,7 +94,8 @@ def test_numba_dynamics_match_pinocchio_at_random_states():
 
 def test_reduced_dynamics_and_task_jacobian():
     """S_bar^T H S_bar and S_bar^T (H S_bar_dot qdot + nle) from pinocchio; J qdot is the
-    finite-difference ee velocity along zeta_dot = S_bar qdot (SPEC 5(f) checks)."""
+    finite-difference ee velocity along zeta_dot = S_bar qdot (the checks of
+    docs/models/p004_mobile_manipulator.md (a))."""
     model, _ = build_model(P)
     data = model.createData()
     arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in P.as_arrays())
@@ -151,7 +154,7 @@ def test_null_basis_update_equals_svd_procrustes():
 
 def test_implicit_feedback_step_matches_the_explicit_50_us_run():
     """The default step (h = 0.5 ms, velocity feedback implicit) against the explicit
-    scheme at h = 50 us that SPEC 5 calls for (seed 0, literal ANNC): the end-effector
+    scheme at h = 50 us, inside its stability limit (seed 0, literal ANNC): the end-effector
     error agrees to 0.1 mm over the 10 s helix (measured 0.065 mm), while the explicit
     scheme at the same 0.5 ms chatters (torque peak 612 N m against 10 N m)."""
     ref = run(MobileManipulatorSimulation(substeps=20, implicit_feedback=False), 10.0)
@@ -281,11 +284,12 @@ def test_known_force_is_cancelled_exactly(runs):
 
 
 def test_network_with_normalised_inputs_lowers_the_error(runs):
-    """SPEC 5(d), 5 seeds: with normalised inputs and a larger Gamma the network visibly
-    helps against the same controller with the network off: RMS error over 5-10 s below
-    0.6 of it (measured 0.49-0.51), last-second peak below 0.5 (0.39-0.44). With the
-    paper's literal inputs and Gamma = 0.01 it changes the RMS error by less than 2 %
-    (measured 0.6-0.7 %): weaker than the paper, whose network is what adapts."""
+    """docs/models/p004_mobile_manipulator.md (g), 5 seeds: with normalised inputs and a
+    larger Gamma the network visibly helps against the same controller with the network
+    off: RMS error over 5-10 s below 0.6 of it (measured 0.49-0.51), last-second peak
+    below 0.5 (0.39-0.44). With the paper's literal inputs and Gamma = 0.01 it changes the
+    RMS error by less than 2 % (measured 0.6-0.7 %): weaker than the paper, whose network
+    is what adapts."""
 
     def rms(res, a, b):
         m = (res.t >= a) & (res.t < b)
