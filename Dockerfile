@@ -13,32 +13,31 @@ ENV PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     NUMBA_CACHE_DIR=/app/.numba-cache \
-    ADAPTLAB_LESSONS_DIR=/app/lessons \
-    ADAPTLAB_STATIC_DIR=/app/static \
-    ADAPTLAB_NODE_MODULES_DIR=/app/node_modules \
     ADAPTLAB_DATA_DIR=/app/data \
     ADAPTLAB_WORKERS=2
 
-# Node.js and npm only to install the browser libraries (uPlot, KaTeX, marked).
+# Node.js and npm only to install the browser libraries (uPlot, KaTeX, marked), which
+# the wheel then carries.
 RUN apt-get update && apt-get install -y --no-install-recommends nodejs npm && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /app
 
-# Browser libraries first: they change least often, so this layer is cached longest.
-COPY package.json package-lock.json /app/
-RUN npm ci --omit=dev --no-audit --no-fund --loglevel=error
+# The sources go to /app/src only to build the wheel: the image runs the installed
+# package (lessons, pages and browser libraries inside it), like any `pip install`.
+COPY package.json package-lock.json /app/src/
+RUN cd /app/src && npm ci --omit=dev --no-audit --no-fund --loglevel=error
 
-COPY pyproject.toml setup.py MANIFEST.in README.md LICENSE /app/
-COPY adaptlab /app/adaptlab
-COPY sim /app/sim
-COPY server /app/server
-COPY lessons /app/lessons
-COPY static /app/static
-RUN pip install /app
+COPY pyproject.toml setup.py MANIFEST.in README.md LICENSE /app/src/
+COPY adaptlab /app/src/adaptlab
+COPY sim /app/src/sim
+COPY server /app/src/server
+COPY lessons /app/src/lessons
+COPY static /app/src/static
+RUN pip install build && python -m build --wheel --outdir /app/wheel /app/src && pip install /app/wheel/adaptlab-*.whl && rm -rf /app/src /app/wheel
 
 # Compile (numba) and cache the simulation core: run every bundled lesson for a moment
 # headless, so the first student does not wait for the compiler.
-RUN mkdir -p /app/.numba-cache && for lesson in /app/lessons/*.yaml; do adaptlab run "$lesson" --duration 0.05 > /dev/null || exit 1; done
+RUN mkdir -p /app/.numba-cache && adaptlab lessons init /app/warmup > /dev/null && for lesson in /app/warmup/*.yaml; do adaptlab run "$lesson" --duration 0.05 > /dev/null || exit 1; done && rm -rf /app/warmup
 
 # Run as an unprivileged user; the compile cache stays readable, the data writable.
 RUN mkdir -p /app/data

@@ -2,10 +2,11 @@
 
 The ENV, WORKDIR, COPY and RUN lines of ./Dockerfile are parsed and performed in a
 temporary directory standing in for the image's /app, with a fresh virtual environment
-standing in for the image's Python: the package is pip-installed from the copied
-sources (not editable), the browser libraries come from `npm ci`, the compile cache is
-warmed by the Dockerfile's own command, and then the Dockerfile's CMD is started on a
-free loopback port and asked for a lesson page and the meshcat viewer bundle.
+standing in for the image's Python: the copied sources are built into a wheel (by
+`python -m build`, carrying the browser libraries that `npm ci` installed) and the wheel
+is pip-installed, the compile cache is warmed by the Dockerfile's own command, and then
+the Dockerfile's CMD is started on a free loopback port and asked for a lesson page and
+the meshcat viewer bundle.
 
 Steps that need root in a real image (apt-get, useradd, chown) are skipped: nodejs and
 npm must already be on this machine. Set ADAPTLAB_DOCKER_TEST_SYSTEM_SITE=1 to let the
@@ -131,9 +132,9 @@ def test_dockerfile_steps_install_and_serve(tmp_path: Path) -> None:
             ran.append(argument)
         elif name == "CMD":
             cmd = json.loads(argument)
-    assert any(a.startswith("npm ci") for a in ran), "the Dockerfile must run npm ci"
-    assert any(a.startswith("pip install") for a in ran), "the Dockerfile must pip install"
-    assert (app / "node_modules" / "uplot" / "dist").is_dir()
+    assert any("npm ci" in a for a in ran), "the Dockerfile must run npm ci"
+    assert any("pip install /app/wheel/adaptlab-" in a for a in ran), "it must install the wheel"
+    assert not (app / "src").exists(), "the sources must not stay in the image"
     assert list((app / ".numba-cache").rglob("*.nbi")), "the compile cache was not warmed"
     assert cmd is not None and cmd[:2] == ["adaptlab", "serve"]
 
@@ -167,7 +168,7 @@ def test_dockerfile_steps_install_and_serve(tmp_path: Path) -> None:
         assert status == 200
         # The running code is the installed copy, not this checkout.
         out = subprocess.run(
-            [str(venv / "bin" / "python"), "-c", "import server; print(server.__file__)"],
+            [str(venv / "bin" / "python"), "-c", "import adaptlab; print(adaptlab.__file__)"],
             cwd=tmp_path,
             env=env,
             capture_output=True,
