@@ -17,3 +17,19 @@ try:
     __version__ = version("adaptlab")
 except PackageNotFoundError:  # imported from a checkout that was never installed
     __version__ = "0+unknown"
+
+_NOTEBOOK_API = ("run_lesson", "run_system", "RunResult", "RunSetupError")
+"""Headless runs from Python (adaptlab.server.notebook, docs/notebook.md), importable
+from the package itself. Loaded on first use: ``import adaptlab`` stays cheap."""
+
+
+def __getattr__(name: str):
+    if name in _NOTEBOOK_API:
+        from adaptlab.server import notebook
+
+        return getattr(notebook, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_NOTEBOOK_API])

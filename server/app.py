@@ -26,6 +26,8 @@ Routes
 ``/api/me``, ``/api/instructor/grades.csv``  students and the gradebook (server/classroom.py)
 ``WS  /ws/{id}``              a live session (docs/architecture.md §3)
 ``GET /openapi.json``         only with ``ADAPTLAB_API_DOCS=true`` (no Swagger/ReDoc pages)
+``GET /healthz``, ``/readyz``, ``/metrics``  liveness, readiness (the simulation core loaded,
+                              the database answering) and Prometheus metrics (server/metrics.py)
 
 Every HTTP response carries the security headers of server/security.py (a strict
 Content-Security-Policy, nosniff, no framing, no referrer); a path with a control
@@ -49,7 +51,7 @@ from typing import TYPE_CHECKING, Any
 import orjson
 from fastapi import FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.exception_handlers import http_exception_handler
-from fastapi.responses import Response
+from fastapi.responses import JSONResponse, Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.middleware.gzip import GZipMiddleware
 
@@ -60,6 +62,7 @@ from adaptlab.server.classroom import add_routes as add_classroom_routes
 from adaptlab.server.downloads import downloads_router
 from adaptlab.server.error_pages import broken_lesson_page, not_found_page
 from adaptlab.server.export import export_router
+from adaptlab.server.metrics import CONTENT_TYPE, MULTIPROC_ENV, Metrics, Readiness, one_line
 from adaptlab.server.outbox import pump
 from adaptlab.server.protocol import ErrorCode, ProtocolError, encode
 from adaptlab.server.runs import runs_router
@@ -75,6 +78,10 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("adaptlab.app")
 
+MIGRATION_RETRY_S = 5.0
+"""[s] between two attempts to open (migrate) a classroom database that did not answer at
+start: the lessons run meanwhile, /readyz says what is missing."""
+
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """A fresh lab server for ``settings`` (default: from the ADAPTLAB_* environment)."""
@@ -86,19 +93,50 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
         return build_simulations(experiment, names)
 
-    hub = Hub(settings, build)
+    metrics = Metrics()
+    hub = Hub(settings, build, metrics)
     classroom = Classroom(settings)
     hub.store = classroom.store
+    readiness = Readiness(hub, classroom.database)
+
+    async def migrate() -> bool:
+        try:
+            await asyncio.to_thread(classroom.start)
+        except Exception as exc:
+            readiness.migration_error = one_line(exc)
+            return False
+        readiness.migration_error = None
+        return True
+
+    async def keep_migrating() -> None:
+        while not await migrate():
+            await asyncio.sleep(MIGRATION_RETRY_S)
+        log.info("the classroom database %r answers now: students can join", classroom.database)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        await asyncio.to_thread(classroom.start)
+        retry: asyncio.Task[None] | None = None
+        if not await migrate():
+            # Serve anyway: the lessons need no database, and a replica started before its
+            # database must join by itself once it answers (/readyz says 503 until then).
+            log.error(
+                "the classroom database %r cannot be opened (%s): lessons run, but students "
+                "cannot join or be graded until it answers; retrying every %g s",
+                classroom.database, readiness.migration_error, MIGRATION_RETRY_S,
+            )  # fmt: skip
+            retry = asyncio.create_task(keep_migrating(), name="adaptlab-migrate")
         hub.start()
+        lessons = catalog.refresh()
+        metrics.show_lessons([i for i, e in lessons.items() if e.lesson is not None])
         if settings.warm_up:
-            hub.warm_up(e.lesson for e in catalog.refresh().values() if e.lesson is not None)
+            hub.warm_up(e.lesson for e in lessons.values() if e.lesson is not None)
         try:
             yield
         finally:
+            if retry is not None:
+                retry.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await retry
             await hub.stop()
 
     app = FastAPI(
@@ -115,10 +153,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.catalog = catalog
     app.state.hub = hub
     app.state.classroom = classroom
+    app.state.metrics = metrics
+    app.state.readiness = readiness
     # Level 5, not Starlette's 9: a large download's CSV compresses 5-7x faster for 7% more
     # bytes, and this runs beside the live sessions.
     app.add_middleware(GZipMiddleware, minimum_size=settings.gzip_min_bytes, compresslevel=5)
-    app.add_middleware(SecurityMiddleware)  # added last: the outermost, sees every request
+    # Added last: the outermost, sees every request.
+    app.add_middleware(
+        SecurityMiddleware, on_refused=metrics.connections_refused["bad_path"].inc
+    )
     refused_origins: set[str] = set()
 
     assets = Assets.from_settings(settings)
@@ -227,6 +270,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         """How loaded the server is: sessions, tick time, share of real time granted."""
         return hub.status()
 
+    # -- operations (server/metrics.py) -------------------------------------------------
+    @app.get("/healthz", include_in_schema=False)
+    async def healthz() -> dict[str, str]:
+        # On the event loop, doing nothing: it fails exactly when the loop is stuck.
+        return {"status": "alive"}
+
+    @app.get("/readyz", include_in_schema=False)
+    async def readyz() -> Response:
+        waiting = await readiness.waiting_for()
+        if waiting:
+            return JSONResponse({"status": "not ready", "waiting_for": waiting}, 503)
+        return JSONResponse({"status": "ready"})
+
+    @app.get("/metrics", include_in_schema=False)
+    async def prometheus_metrics() -> Response:
+        return Response(await asyncio.to_thread(metrics.exposition), media_type=CONTENT_TYPE)
+
     # -- websocket ----------------------------------------------------------------------
     @app.websocket("/ws/{lesson_id}")
     async def lesson_socket(websocket: WebSocket, lesson_id: str) -> None:
@@ -234,6 +294,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if not origin_allowed(origin, websocket.headers.get("host"), settings.allowed_origins):
             # Accepted only to say why: a close before accept reaches a browser as a bare
             # 403 (code 1006). No session is created and nothing else is sent.
+            metrics.connection_refused("origin")
             if origin not in refused_origins and len(refused_origins) < 100:
                 refused_origins.add(str(origin))
                 log.warning(
@@ -258,10 +319,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
         entry = await asyncio.to_thread(catalog.get, lesson_id)
         if entry is None:
+            metrics.connection_refused("unknown_lesson")
             await refuse("unknown_lesson", f"no lesson {lesson_id!r}", 4404,
                          "no such lesson: open the catalogue")  # fmt: skip
             return
         if entry.lesson is None:
+            metrics.connection_refused("broken_lesson")
             await refuse("broken_lesson", entry.error or "the lesson file does not load", 4422,
                          "the lesson file has errors: reload the page to see them")  # fmt: skip
             return
@@ -274,15 +337,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             student = await classroom.context(websocket, entry)
             session = await hub.open(lesson_id, entry.lesson, student, client)
         except ServerFullError as exc:
+            metrics.connection_refused("server_full")
             await refuse("server_full", f"{exc}; try again in a minute", 1013,
                          "the server is full: try again in a minute")  # fmt: skip
             return
         except TooManySessionsError as exc:
+            metrics.connection_refused("too_many_sessions")
             await refuse("too_many_sessions", str(exc), 1013,
                          "too many sessions from this computer: close a lesson tab")  # fmt: skip
             return
         except Exception as exc:
             log.exception("cannot start lesson %s", lesson_id)
+            metrics.connection_refused("cannot_start")
             await refuse("broken_lesson", f"the lesson cannot start: {exc}", 4422,
                          "the lesson cannot start: the server log says why")  # fmt: skip
             return
@@ -338,7 +404,8 @@ def run_server(
     Arguments left None come from the ADAPTLAB_* environment or the defaults. With
     ``ADAPTLAB_WORKERS`` > 1, that many processes share the port (the kernel spreads the
     connections); each builds its app from the environment, so the arguments are passed
-    on as ADAPTLAB_* variables. Before serving it prints the lessons found (and the
+    on as ADAPTLAB_* variables, and they share a fresh ``PROMETHEUS_MULTIPROC_DIR`` for
+    /metrics (server/metrics.py). Before serving it prints the lessons found (and the
     broken ones) and the address to open (server/startup.py).
 
     Raises PortUnavailableError, before any lesson is loaded, when the port is taken
@@ -388,8 +455,21 @@ def run_server(
     if app is not None:
         uvicorn.run(app, **options)
     else:
+        import shutil
+        import tempfile
+
         for key, value in overrides.items():
             os.environ[f"ADAPTLAB_{key.upper()}"] = str(value)
-        uvicorn.run(
-            "adaptlab.server.app:create_app", factory=True, workers=settings.workers, **options
-        )
+        # Prometheus's multi-process mode (server/metrics.py): the workers write their
+        # values to files here and /metrics merges them. A fresh directory per start, so no
+        # count of an earlier run survives; removed when the server stops.
+        metrics_dir = tempfile.mkdtemp(prefix="adaptlab-metrics-")
+        os.environ[MULTIPROC_ENV] = metrics_dir
+        try:
+            uvicorn.run(
+                "adaptlab.server.app:create_app", factory=True, workers=settings.workers,
+                **options,
+            )  # fmt: skip
+        finally:
+            os.environ.pop(MULTIPROC_ENV, None)
+            shutil.rmtree(metrics_dir, ignore_errors=True)

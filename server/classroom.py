@@ -55,7 +55,13 @@ class Classroom:
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         self.database = Database(settings.database_url or default_url(settings.data_dir))
-        self.key = students.load_secret(settings.data_dir)
+        # Replicas behind one load balancer share the key from the environment
+        # (docs/deploy.md); otherwise each data directory keeps its own.
+        self.key = (
+            settings.secret_key.get_secret_value().encode()
+            if settings.secret_key is not None
+            else students.load_secret(settings.data_dir)
+        )
         self.token = settings.instructor_token or secrets.token_urlsafe(24)
         self.version = package_version()
 

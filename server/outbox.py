@@ -19,6 +19,9 @@ bounded whatever the client's speed or behaviour:
   that lets more pile up is not reading, and :attr:`Outbox.overflowed` tells the server
   to close it. So does :meth:`Outbox.stalled_for`: how long one send has been waiting
   for the client's TCP window.
+
+Frames sent, merged and dropped (an unsent frame a new scene replaced, or one not
+finite) are counted for /metrics (server/metrics.py).
 """
 
 from __future__ import annotations
@@ -27,10 +30,15 @@ import asyncio
 import logging
 from collections import deque
 from collections.abc import Awaitable, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from adaptlab.server.metrics import counted
 from adaptlab.server.protocol import FrameMessage, Samples, ServerMessage, encode
+
+if TYPE_CHECKING:
+    from adaptlab.server.metrics import Metrics
 
 log = logging.getLogger("adaptlab.outbox")
 
@@ -61,7 +69,13 @@ class Outbox:
     is bounded whatever the client's speed.
     """
 
-    def __init__(self, max_rows: int, max_control: int = 200, max_errors: int = 10) -> None:
+    def __init__(
+        self,
+        max_rows: int,
+        max_control: int = 200,
+        max_errors: int = 10,
+        metrics: Metrics | None = None,
+    ) -> None:
         self.max_rows = max(1, max_rows)
         self.max_control = max(1, max_control)
         self.max_errors = max(1, max_errors)
@@ -73,6 +87,10 @@ class Outbox:
         self.overflowed = False
         self.closed = False
         self._sending_since: float | None = None  # loop time at which a send began
+        # Bound once: a frame costs one call each, no label lookup (server/metrics.py).
+        self.count_sent = counted(metrics, "frames_sent")
+        self.count_merged = counted(metrics, "frames_merged")
+        self.count_dropped = counted(metrics, "frames_dropped")
 
     def put(self, message: ServerMessage) -> None:
         """Queue ``message``; a frame merges with an unsent one."""
@@ -81,6 +99,7 @@ class Outbox:
         if message["type"] == "frame":
             if self._frame is not None:
                 self.frames_merged += 1
+                self.count_merged()
                 message = message.copy()
                 message["samples"] = _merge_samples(
                     self._frame["samples"], message["samples"], self.max_rows
@@ -97,7 +116,9 @@ class Outbox:
         if kind == "scene":
             # A new scene means a reset: samples of the old timeline must not be glued in
             # front of the new one, and an unsent scene or divergence of it is stale.
-            self._frame = None
+            if self._frame is not None:
+                self._frame = None
+                self.count_dropped()
             self._drop(lambda m: m["type"] in ("scene", "diverged"))
         elif kind == "ack":
             control = message.get("id")
@@ -155,9 +176,13 @@ async def pump(outbox: Outbox, send_text: Callable[[str], Awaitable[object]]) ->
             data = encode(message)
         except ValueError:
             log.error("not sending a %s with a non-finite number", message["type"])
+            if message["type"] == "frame":
+                outbox.count_dropped()
             continue
         outbox._sending_since = loop.time()
         try:
             await send_text(data.decode())
         finally:
             outbox._sending_since = None
+        if message["type"] == "frame":
+            outbox.count_sent()

@@ -49,6 +49,7 @@ from typing import TYPE_CHECKING, Any
 from adaptlab.server.database import AttemptRecord
 from adaptlab.server.exercise import Exercise, OpenedHint, StudentContext
 from adaptlab.server.grading import TruthCache, apply_variant
+from adaptlab.server.metrics import Metrics
 from adaptlab.server.outbox import Outbox
 from adaptlab.server.page import Page
 from adaptlab.server.protocol import ErrorMessage, ProtocolError, RateLimiter, ServerMessage
@@ -95,9 +96,14 @@ class TooManySessionsError(RuntimeError):
 class Hub:
     """Owns every session of the server and the one scheduler that steps them."""
 
-    def __init__(self, settings: Settings, build: BuildSimulations) -> None:
+    def __init__(
+        self, settings: Settings, build: BuildSimulations, metrics: Metrics | None = None
+    ) -> None:
         self.settings = settings
         self._build = build
+        self.metrics = metrics if metrics is not None else Metrics()
+        """Where sessions, ticks, frames and refusals are counted (server/metrics.py)."""
+        self._warm_ups: list[Future[None]] = []
         self.sessions: dict[str, Session] = {}
         self.workers: list[Executor] = (
             [
@@ -143,8 +149,12 @@ class Hub:
                 except Exception:
                     log.exception("warm-up of a lesson failed")
 
-        for worker in self.workers:
-            worker.submit(job)
+        self._warm_ups = [worker.submit(job) for worker in self.workers]
+
+    def warming_up(self) -> int:
+        """Workers whose warm-up has not finished (0: the core is loaded, or no warm-up
+        was asked for); /readyz waits for it."""
+        return sum(not future.done() for future in self._warm_ups)
 
     async def stop(self) -> None:
         """Stop the scheduler and the workers; sessions are dropped."""
@@ -210,15 +220,19 @@ class Hub:
                 settings=self.settings,
                 worker=worker,
                 exercise=exercise,
+                metrics=self.metrics,
             )
             return session, [session.hello(), session.scene(), session.frame(None, 0)]
 
         session, first = await asyncio.wrap_future(worker.submit(create))
         session.client = client
-        session.outbox = Outbox(session.max_rows, max_control=self.settings.max_queued_messages)
+        session.outbox = Outbox(
+            session.max_rows, max_control=self.settings.max_queued_messages, metrics=self.metrics
+        )
         for message in first:
             session.outbox.put(message)
         self.sessions[session.id] = session
+        self.metrics.session_opened(lesson_id)
         return session
 
     def close(self, session: Session) -> None:
@@ -226,7 +240,8 @@ class Hub:
         session.closed = True
         session.outbox.close()
         session.pending.clear()
-        self.sessions.pop(session.id, None)
+        if self.sessions.pop(session.id, None) is not None:  # closed once, counted once
+            self.metrics.session_closed(session.page.lesson_id)
         if not any(s.client == session.client for s in self.sessions.values()):
             self._client_limits.pop(session.client, None)
 
@@ -239,6 +254,7 @@ class Hub:
             limiter = RateLimiter(self.settings.max_client_messages_per_second)
             self._client_limits[session.client] = limiter
         if not limiter.allow(now):
+            self.metrics.message_refused("rate_limited")
             if limiter.should_report(now):
                 limit = self.settings.max_client_messages_per_second
                 session.outbox.put(
@@ -339,6 +355,10 @@ class Hub:
         self.last_tick_s = time.perf_counter() - started
         if self.sessions:
             self.recent_ticks_s.append(self.last_tick_s)
+            # Busy ticks only, as /api/status: an idle tick costs microseconds and would
+            # bury the ones that matter.
+            self.metrics.tick_seconds.observe(self.last_tick_s)
+            self.metrics.realtime_share.set(min(self.recent_scale, default=1.0))
 
     async def run(self) -> None:
         """The scheduler: tick at ``frame_hz`` until cancelled; never bursts to catch up."""

@@ -18,7 +18,7 @@ browser always sends ``Origin`` on a websocket handshake, and a page of another 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Final
 from urllib.parse import urlsplit
 
@@ -56,10 +56,14 @@ _CONTROL: Final = re.compile(r"[\x00-\x1f\x7f]")
 
 
 class SecurityMiddleware:
-    """Refuse control characters in URL paths; add :data:`SECURITY_HEADERS`."""
+    """Refuse control characters in URL paths; add :data:`SECURITY_HEADERS`.
 
-    def __init__(self, app: ASGIApp) -> None:
+    ``on_refused`` is called once per refused path (server/metrics.py counts them).
+    """
+
+    def __init__(self, app: ASGIApp, on_refused: Callable[[], None] | None = None) -> None:
         self.app = app
+        self.on_refused = on_refused
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         kind = scope["type"]
@@ -67,6 +71,8 @@ class SecurityMiddleware:
             await self.app(scope, receive, send)
             return
         if _CONTROL.search(scope.get("path", "")):
+            if self.on_refused is not None:
+                self.on_refused()
             if kind == "websocket":
                 # Before accept: the server answers the handshake with 403.
                 await send({"type": "websocket.close", "code": 1008, "reason": "invalid path"})

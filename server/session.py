@@ -84,6 +84,7 @@ from adaptlab.server.settings import Settings
 if TYPE_CHECKING:
     from adaptlab.server.exercise import Exercise
     from adaptlab.server.lesson import Control, Lesson
+    from adaptlab.server.metrics import Metrics
     from adaptlab.server.runfile import RunFile
     from adaptlab.sim.simulate import Simulation
 
@@ -151,6 +152,7 @@ class Session:
         settings: Settings,
         worker: Executor,
         exercise: Callable[[Page], Exercise] | None = None,
+        metrics: Metrics | None = None,
     ) -> None:
         if not sims:
             raise ValueError(f"lesson {lesson_id!r} has no run to simulate")
@@ -168,6 +170,10 @@ class Session:
         self.prompted_at = -math.inf  # [s] monotonic: when a message was last answered early
         self.scale = 1.0  # the share of real time the last tick granted
         self.closed = False
+        # Refused messages are counted by their error code (server/metrics.py).
+        self._refused: Callable[[str], None] = (
+            metrics.message_refused if metrics is not None else _not_counted
+        )
 
         first = next(iter(self.sims.values()))
         self.dt: float = float(first.dt)
@@ -250,6 +256,7 @@ class Session:
         A valid message is queued for the worker; nothing here touches a simulation.
         """
         if not self.limiter.allow(now):
+            self._refused("rate_limited")
             if self.limiter.should_report(now):
                 limit = self.settings.max_messages_per_second
                 return ProtocolError(
@@ -273,6 +280,7 @@ class Session:
                 raise ProtocolError("rate_limited", "too many commands waiting; dropped")
             self.pending.append(self._command(message))
         except ProtocolError as exc:
+            self._refused(exc.code)
             return exc.to_message()
         return None
 
@@ -776,6 +784,10 @@ def merged(commands: list[_Command]) -> list[_Command]:
     reset = [commands[last_reset]] if last_reset >= 0 else []
     rest = [c for c in (speed, playback) if c is not None]
     return before + reset + list(controls.values()) + rest + after
+
+
+def _not_counted(code: str) -> None:
+    """A session built without metrics (tests, benchmarks) counts nothing."""
 
 
 def _copy(value: Any) -> Any:

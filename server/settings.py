@@ -15,7 +15,7 @@ import ipaddress
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -232,6 +232,13 @@ class Settings(BaseSettings):
         description="SQLAlchemy URL of the classroom database, e.g. "
         "postgresql+psycopg://lab@db/lab; default: sqlite:///<data_dir>/adaptlab.sqlite3.",
     )
+    secret_key: SecretStr | None = Field(
+        None,
+        description="The key that signs the student cookies (at least 32 characters, e.g. "
+        "`openssl rand -hex 32`). Replicas behind one load balancer must share it, or a "
+        "student who reaches another replica is signed out; default: <data_dir>/secret.key, "
+        "made on first start (one key per data directory).",
+    )
     instructor_token: str | None = Field(
         None,
         min_length=16,
@@ -266,6 +273,14 @@ class Settings(BaseSettings):
             ipaddress.ip_address(value)
         except ValueError as exc:
             raise ValueError(f"host must be an IP address or 'localhost', not {value!r}") from exc
+        return value
+
+    @field_validator("secret_key")
+    @classmethod
+    def _long_enough_key(cls, value: SecretStr | None) -> SecretStr | None:
+        # Anyone holding one cookie can search for a short key offline, then sign any id.
+        if value is not None and len(value.get_secret_value().encode()) < 32:
+            raise ValueError("secret_key must be at least 32 characters (openssl rand -hex 32)")
         return value
 
     @field_validator("trusted_proxies", mode="before")
