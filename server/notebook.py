@@ -44,7 +44,7 @@ import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, get_args
+from typing import TYPE_CHECKING, Any, cast, get_args
 
 import numpy as np
 import yaml
@@ -68,7 +68,9 @@ from adaptlab.server.tasks import draw_variant
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from pydantic import BaseModel
 
+    from adaptlab.server.history import History
     from adaptlab.server.page import Page
     from adaptlab.sim.simulate import Result, Simulation
 
@@ -111,13 +113,13 @@ def systems() -> dict[str, list[str]]:
     from adaptlab.server.systems import SYSTEMS
 
     found = {}
-    for model in SYSTEMS:
+    for model in cast("list[type[BaseModel]]", list(SYSTEMS)):  # pydantic experiment models
         (system,) = get_args(model.model_fields["system"].annotation)
         found[system] = _controller_kinds(model)
     return found
 
 
-def _controller_kinds(model: type) -> list[str]:
+def _controller_kinds(model: type[BaseModel]) -> list[str]:
     """The ``kind`` literals of an experiment model's controller specs, in their order."""
     _, spec = get_args(model.model_fields["controllers"].annotation)  # dict[Name, spec]
     return list(dict.fromkeys(_kind_literals(spec)))
@@ -201,9 +203,10 @@ class RunResult:
         self._sim(run)  # a run that exists
         sims, page = self._probed()
         check = compile_value(expression, namespace(self.definition, sims, run))
-        data = RunData(
-            _Samples(self.results), self.duration, float(self.definition.experiment.duration),
-            control_values(page), sims, run or self.runs[0],
+        data = RunData(  # _Samples reads like the History a check reads
+            cast("History", _Samples(self.results)), self.duration,
+            float(self.definition.experiment.duration), control_values(page), sims,
+            run or self.runs[0],
         )  # fmt: skip
         outcome = check.evaluate(data)
         if outcome.value is None:
@@ -467,7 +470,7 @@ def _run(
         _, data = load_yaml(text, file)
     except LessonError as exc:
         raise RunSetupError([str(i) for i in exc.issues]) from None
-    controls = {c.get("id") for c in _items(data, "controls") if isinstance(c, dict)}
+    controls = {str(c.get("id")) for c in _items(data, "controls") if isinstance(c, dict)}
     lesson_keys, timed = _sort_keys(overrides or {}, changes or (), controls)
     if seed is not None:
         lesson_keys.append(f"experiment.seed={_yaml_value(seed)}")
