@@ -161,3 +161,17 @@ def test_adaptlab_class_and_grades_on_a_fresh_data_directory(tmp_path):
     header = out.read_text().splitlines()[0]
     assert header.startswith("Student,ID,SIS User ID,SIS Login ID,Section,")
     assert "p000_jump_or_rate: slow_transient (1 pts)" in header
+
+
+def test_the_readme_python_example_runs():
+    """The indented block under "From Python or a notebook", as a user pastes it."""
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("## From Python or a notebook", 1)[1]
+    block = [line[4:] for line in section.split("\n\n", 2)[1].splitlines()]
+    assert block[0] == "from adaptlab import run_lesson", block
+    code = "\n".join(block) + "\nprint(result.metric('rms(run.augmented_nn.e[1], last=2 s)'))"
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, cwd="/", env=env)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert 0 < float(done.stdout.split()[-1]) < 0.05  # [rad]: joint 2 settles within 50 mrad

@@ -110,6 +110,15 @@ def answer_choice(websocket) -> dict[str, Any]:
     raise AssertionError("no result within 30 s")
 
 
+def await_frame(websocket) -> None:
+    """Read until the session's first frame: the server has counted a sent frame then."""
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        if json.loads(websocket.recv(timeout=10))["type"] == "frame":
+            return
+    raise AssertionError("no frame within 30 s")
+
+
 def gradebook(server: Server) -> dict[str, float]:
     """Student -> points of TASK, from this replica's grades.csv of the class."""
     status, _, body = request(f"{server.url}/api/instructor/grades.csv?class={CLASS_CODE}",
@@ -188,6 +197,7 @@ def test_two_replicas_share_the_class_the_gradebook_and_the_cookie_key(
         for websocket in (on_a, on_b):
             result = answer_choice(websocket)
             assert result["task"] == TASK and result["passed"] is True, result
+            await_frame(websocket)
         # Each replica counts the session its websocket reached; B's answer is the same
         # whichever of its two workers takes the scrape (several scrapes).
         for server in (a, b, b, b, b):
