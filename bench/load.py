@@ -304,8 +304,11 @@ def wait_until_up(base: str, process: subprocess.Popen[bytes], timeout_s: float 
     while time.monotonic() < deadline:
         if process.poll() is not None:
             raise SystemExit(f"the server exited with {process.returncode}")
-        with contextlib.suppress(httpx.HTTPError):
-            if httpx.get(f"{base}/api/lessons", timeout=2).status_code == 200:
+        # Up, and its simulation core loaded in every worker (server/warmup.py): each
+        # request reaches one worker, so ten answers in a row must say so.
+        with contextlib.suppress(httpx.HTTPError, KeyError, ValueError):
+            answers = [httpx.get(f"{base}/api/status", timeout=2).json() for _ in range(10)]
+            if not any(answer["compiling"] for answer in answers):
                 return
         time.sleep(0.2)
     raise SystemExit("the server did not come up")

@@ -64,7 +64,7 @@ from adaptlab.server.error_pages import broken_lesson_page, not_found_page
 from adaptlab.server.export import export_router
 from adaptlab.server.metrics import CONTENT_TYPE, MULTIPROC_ENV, Metrics, Readiness, one_line
 from adaptlab.server.outbox import pump
-from adaptlab.server.protocol import ErrorCode, ProtocolError, encode
+from adaptlab.server.protocol import ErrorCode, PreparingMessage, ProtocolError, encode
 from adaptlab.server.runs import runs_router
 from adaptlab.server.scheduler import Hub, ServerFullError, TooManySessionsError
 from adaptlab.server.security import SecurityMiddleware, client_address, origin_allowed
@@ -77,6 +77,9 @@ if TYPE_CHECKING:
     from adaptlab.sim.simulate import Simulation
 
 log = logging.getLogger("adaptlab.app")
+
+PREPARING_UPDATE_S = 3.0
+"""[s] between two ``preparing`` messages to a page waiting for its system's compile."""
 
 MIGRATION_RETRY_S = 5.0
 """[s] between two attempts to open (migrate) a classroom database that did not answer at
@@ -130,6 +133,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         metrics.show_lessons([i for i, e in lessons.items() if e.lesson is not None])
         if settings.warm_up:
             hub.warm_up(e.lesson for e in lessons.values() if e.lesson is not None)
+            if not settings.warm_up_in_background:
+                await asyncio.to_thread(hub.warmup.join)
         try:
             yield
         finally:
@@ -328,6 +333,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             await refuse("broken_lesson", entry.error or "the lesson file does not load", 4422,
                          "the lesson file has errors: reload the page to see them")  # fmt: skip
             return
+        system = entry.lesson.experiment.system
+        if not hub.warmup.is_ready(system):
+            # A first start compiles the core: say so (the page shows "preparing"), and
+            # start the session once this system is ready (a client that left meanwhile
+            # makes the next send fail, and nothing was created for it).
+            hub.warmup.request(system)
+            while not hub.warmup.is_ready(system):
+                seconds = round(hub.warmup.seconds_left(system))
+                preparing: PreparingMessage = {"type": "preparing", "system": system,
+                                               "seconds": seconds}  # fmt: skip
+                await websocket.send_text(encode(preparing).decode())
+                await hub.warmup.wait(system, timeout=PREPARING_UPDATE_S)
         client = client_address(
             websocket.client.host if websocket.client else None,
             websocket.headers.get("x-forwarded-for"),

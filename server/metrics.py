@@ -11,9 +11,10 @@ Routes (wired in server/app.py)
 Ready means (:meth:`Readiness.waiting_for`):
 
 * the simulation core is loaded: the start-up warm-up (``Hub.warm_up``: every lesson of
-  the catalogue built and stepped on every sim worker, which compiles or loads the numba
-  kernels) has finished. A lesson whose warm-up fails is logged and does not hold the
-  process back: every replica would fail it alike, and the others still serve. With
+  the catalogue built and stepped, system by system on a thread of its own, which
+  compiles or loads the numba kernels: server/warmup.py) has finished. A lesson whose
+  warm-up fails is logged and does not hold the process back: every replica would fail
+  it alike, and the others still serve. With
   ``ADAPTLAB_WARM_UP=false`` nothing is warmed and the core counts as ready at once (the
   first student of each system then waits for the compile);
 * the classroom database is migrated (a failed migration at start is retried every few
@@ -295,7 +296,7 @@ class Readiness:
         waiting: list[str] = []
         warming = self.hub.warming_up()
         if warming:
-            waiting.append(f"simulation core: warming up on {warming} worker(s)")
+            waiting.append(f"simulation core: compiling {', '.join(warming)}")
         problem = await self.database_problem()
         if problem is not None:
             waiting.append(problem)

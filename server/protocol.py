@@ -225,8 +225,18 @@ class RestoredMessage(TypedDict):
     t: float
 
 
+class PreparingMessage(TypedDict):
+    """The lesson's system is still compiling (a first start: server/warmup.py); sent
+    before the hello, again every few seconds, until the session starts."""
+
+    type: Literal["preparing"]
+    system: str
+    seconds: int  # about how long until it is ready [s]
+
+
 ServerMessage = (
-    HelloMessage
+    PreparingMessage
+    | HelloMessage
     | SceneMessage
     | FrameMessage
     | AckMessage

@@ -55,6 +55,7 @@ from adaptlab.server.page import Page
 from adaptlab.server.protocol import ErrorMessage, ProtocolError, RateLimiter, ServerMessage
 from adaptlab.server.session import Session
 from adaptlab.server.settings import Settings
+from adaptlab.server.warmup import WarmUp
 
 if TYPE_CHECKING:
     from adaptlab.server.lesson import Lesson
@@ -103,7 +104,8 @@ class Hub:
         self._build = build
         self.metrics = metrics if metrics is not None else Metrics()
         """Where sessions, ticks, frames and refusals are counted (server/metrics.py)."""
-        self._warm_ups: list[Future[None]] = []
+        self.warmup = WarmUp(build)
+        """The first load of the compiled core at start (``warm_up``)."""
         self.sessions: dict[str, Session] = {}
         self.workers: list[Executor] = (
             [
@@ -136,25 +138,15 @@ class Hub:
             self._task = self._loop.create_task(self.run(), name="adaptlab-scheduler")
 
     def warm_up(self, lessons: Iterable[Lesson]) -> None:
-        """Load the compiled kernels and kinematics on every worker in the background, so
-        the first student does not wait for numba; failures only get logged."""
-        lessons = list(lessons)
+        """Compile and load the kernels of every system of ``lessons`` on a thread of its
+        own (server/warmup.py), so the server answers meanwhile and no session compiles
+        on the event loop; failures only get logged."""
+        self.warmup.start(lessons)
 
-        def job() -> None:
-            for lesson in lessons:
-                try:
-                    for sim in self._build(lesson.experiment, None).values():
-                        sim.step(2)
-                        sim.body_poses()
-                except Exception:
-                    log.exception("warm-up of a lesson failed")
-
-        self._warm_ups = [worker.submit(job) for worker in self.workers]
-
-    def warming_up(self) -> int:
-        """Workers whose warm-up has not finished (0: the core is loaded, or no warm-up
-        was asked for); /readyz waits for it."""
-        return sum(not future.done() for future in self._warm_ups)
+    def warming_up(self) -> list[str]:
+        """The systems whose warm-up has not finished (empty: the core is loaded, or no
+        warm-up was asked for); /readyz waits for them."""
+        return self.warmup.pending()
 
     async def stop(self) -> None:
         """Stop the scheduler and the workers; sessions are dropped."""
@@ -387,6 +379,7 @@ class Hub:
             "busy_tick_ms_max": 1000.0 * max(self.recent_ticks_s, default=0.0),
             "realtime_share_min": min(self.recent_scale, default=1.0),
             "frame_hz": self.settings.frame_hz,
+            "compiling": self.warmup.pending(),  # systems whose first load is not done
         }
 
 

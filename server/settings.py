@@ -207,6 +207,12 @@ class Settings(BaseSettings):
     warm_up: bool = Field(
         True, description="At start-up, run every lesson a few steps to load the compiled core."
     )
+    warm_up_in_background: bool = Field(
+        True,
+        description="Answer HTTP while the warm-up compiles (a first start: about a minute; "
+        "lesson pages say 'preparing' until their system is ready). False: serve only once "
+        "every system is loaded.",
+    )
     gzip_min_bytes: int = Field(1000, ge=0, description="HTTP responses above this are gzipped.")
 
     api_docs: bool = Field(

@@ -26,6 +26,7 @@ const stats = (window.adaptlab = {
   results: [],
   hints: [],
   diverged: null,
+  preparing: null, // the last `preparing` message before the hello (a first start)
   restored: [], // the `restored` messages
   // points recorded per trail, {"/adaptlab/run/body": n}
   trailPoints: () => Object.fromEntries(viewer.trails.map((t) => [t.body, t.points.length])),
@@ -142,6 +143,7 @@ function applySettings(target, note) {
 function onHello(msg) {
   stats.hellos += 1;
   stats.hello = msg;
+  stats.preparing = null; // the page's usual status follows
   const lesson = msg.lesson ?? {};
   document.title = `${lesson.title ?? lessonId} — Adaptive Control Lab`;
   $("[data-role=title]").textContent = lesson.title ?? lessonId;
@@ -222,6 +224,12 @@ function remember(list, msg) {
 
 function onMessage(msg) {
   switch (msg.type) {
+    case "preparing":
+      // The server compiles this lesson's simulation (its first start on this machine).
+      stats.preparing = msg;
+      showStatus(`Preparing the simulation: the lab's first start on this computer ` +
+        `compiles it, about ${msg.seconds} s more. The lesson starts by itself.`);
+      break;
     case "hello":
       onHello(msg);
       break;

@@ -88,7 +88,9 @@ class Server:
         # The server's output, kept out of the repository, shown when it fails to start.
         self.log = Path(tempfile.gettempdir()) / f"adaptlab-browser-server-{self.port}.log"
 
-    def start(self) -> Server:
+    def start(self, compiled: bool = True) -> Server:
+        """Start and wait until it answers HTTP and, if ``compiled``, until every system's
+        first load is done (server/warmup.py)."""
         cmd = [sys.executable, "-m", "adaptlab.server.cli", "serve", "--host", "127.0.0.1",
                "--port", str(self.port), "--lessons", str(self.lessons)]  # fmt: skip
         env = dict(os.environ)
@@ -108,13 +110,17 @@ class Server:
             if self.proc.poll() is not None:
                 pytest.fail(f"the server exited with {self.proc.returncode}:\n{self.output()}")
             try:
-                _get_json(f"{self.url}/api/lessons", timeout=2.0)
-                return self
+                # Up, and every system compiled (server/warmup.py): a test's session starts
+                # with its hello, not with "preparing".
+                status = _get_json(f"{self.url}/api/status", timeout=2.0)
+                if not (compiled and status["compiling"]):
+                    return self
             except (urllib.error.URLError, ConnectionError, TimeoutError, json.JSONDecodeError):
-                time.sleep(0.25)
+                pass
+            time.sleep(0.25)
         self.stop()
         pytest.fail(
-            f"the server did not answer /api/lessons within "
+            f"the server was not up with its simulation core loaded within "
             f"{SERVER_START_TIMEOUT_S:.0f} s:\n{self.output()}"
         )
 

@@ -18,8 +18,11 @@ LESSON_ID = FIXTURE_LESSON.stem
 
 
 def make_settings(lessons_dir: Path, **overrides: Any) -> Settings:
-    """Test-sized settings: 50 Hz frames keep the waits short."""
-    values: dict[str, Any] = {"lessons_dir": lessons_dir, "frame_hz": 50.0, "plot_hz": 100.0}
+    """Test-sized settings: 50 Hz frames keep the waits short, and the app serves once
+    its warm-up is done (a session's first message is then always its hello; the
+    "preparing" path has its own tests: tests/server/test_warmup.py)."""
+    values: dict[str, Any] = {"lessons_dir": lessons_dir, "frame_hz": 50.0, "plot_hz": 100.0,
+                              "warm_up_in_background": False}  # fmt: skip
     values.update(overrides)
     return Settings(**values)
 

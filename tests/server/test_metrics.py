@@ -152,7 +152,7 @@ def test_readyz_waits_for_the_warm_up_of_every_worker(tmp_path: Path) -> None:
     finally:
         gate.set()
         database.close()
-    assert before == ["simulation core: warming up on 1 worker(s)"]
+    assert before == ["simulation core: compiling two_link_arm"]
     assert after == []
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import multiprocessing
 import os
 import socket
@@ -66,11 +67,14 @@ def server(tmp_path_factory) -> Iterator[tuple[str, int]]:
     while True:
         assert proc.poll() is None, log.read_text()[-3000:]
         try:
-            urllib.request.urlopen(f"http://127.0.0.1:{port}/api/lessons", timeout=2).read()
-            break
+            # Up, with its simulation core loaded (server/warmup.py).
+            status = urllib.request.urlopen(f"http://127.0.0.1:{port}/api/status", timeout=2)
+            if not json.loads(status.read())["compiling"]:
+                break
         except OSError:
-            assert time.monotonic() < deadline, "the server did not start"
-            time.sleep(0.2)
+            pass
+        assert time.monotonic() < deadline, "the server did not start"
+        time.sleep(0.2)
     try:
         yield f"ws://127.0.0.1:{port}/ws/{LESSON_ID}", proc.pid
     finally:
