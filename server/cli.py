@@ -5,6 +5,9 @@ adaptlab run LESSON.yaml [--controller NAME ...] [--set key.path=value ...]
              [--duration S] [--out FILE.csv|FILE.json]   headless, JSON summary per run
                                                         (CSV layout: server/headless.py)
              [--at T:KEY=VALUE ...] [--record RUN.json]  timed changes; the run file
+adaptlab sweep LESSON.yaml --grid KEY=V1,V2|A..B ... --metric EXPR ... --out F.csv|.parquet
+             [--duration S] [--workers N] [--ray ADDRESS] [--plot F.png]
+                                                        one row per grid point (server/sweep.py)
 adaptlab replay RUN.json [--until T] [--out FILE]       regenerate a run file's signals
 adaptlab export RUN.json --out FILE.html|.csv|.json [--fps 30]
                                                         a run as one offline HTML page
@@ -68,6 +71,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--record", type=Path, default=None, help="write the run file (JSON)")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("sweep", help="run a lesson over a grid of values, one row per run")
+    p.add_argument("lesson", type=Path)
+    p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...|KEY=A..B",
+                   help="an axis (repeatable; the runs are the Cartesian product): a control "
+                   "id, a lesson key, a parameter path, seed or variant")
+    p.add_argument("--metric", action="append", default=[], metavar="EXPRESSION",
+                   help='a check-language value per run, e.g. "rms(run.pd.e[1], last=2 s)"')
+    p.add_argument("--duration", type=float, default=None, help="seconds (default: lesson's)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes (default: one per CPU; 1 runs in this process)")
+    p.add_argument("--ray", default=None, metavar="ADDRESS",
+                   help="run on Ray: auto, an address, or local (pip install 'adaptlab[ray]')")
+    p.add_argument("--out", type=Path, required=True, help="the table: FILE.csv or FILE.parquet")
+    p.add_argument("--plot", type=Path, default=None, help="a PNG of each metric (matplotlib)")
+    p.set_defaults(func=_sweep)
 
     p = sub.add_parser("replay", help="regenerate the signals of a run file")
     p.add_argument("runfile", type=Path)
@@ -205,6 +224,14 @@ def _run(args) -> int:
     return 0 if all(r.diverged is None for r in results.values()) else 2
 
 
+def _sweep(args) -> int:
+    """``adaptlab sweep``: server/sweep.py (exit 2 when an argument is wrong, nothing run)."""
+    from adaptlab.server.sweep import sweep_command
+
+    return sweep_command(args.lesson, args.grid, args.metric, args.out, duration=args.duration,
+                         workers=args.workers, ray=args.ray, plot=args.plot)  # fmt: skip
+
+
 def _record(args, lesson, names) -> int:
     """``adaptlab run --at ... --record``: the lesson's live runs with timed changes."""
     from adaptlab.server.headless import summarize, write_signals
@@ -221,7 +248,7 @@ def _record(args, lesson, names) -> int:
         return 1
     until = args.duration if args.duration is not None else lesson.experiment.duration
     try:
-        events = [_timed_change(item, lesson) for item in args.at]
+        events = [timed_change(item, lesson) for item in args.at]
         events.sort(key=lambda e: e["row"])
         text = read_file(args.lesson, str(args.lesson))
         run = record(args.lesson.stem, text, lesson, until=until, events=events)
@@ -238,7 +265,7 @@ def _record(args, lesson, names) -> int:
     return 0 if all(r.diverged is None for r in results.values()) else 2
 
 
-def _timed_change(item: str, lesson) -> dict:
+def timed_change(item: str, lesson) -> dict:
     """``T:KEY=VALUE`` -> a run-file event. KEY is a control id, or a parameter path: a
     path exactly one control is bound to becomes that control (its range and target
     apply)."""

@@ -557,12 +557,12 @@ def _record(
     variant: int | Mapping[str, float] | None,
 ) -> RunFile:
     """The run file of a live run; its problems are reported by the caller's names."""
-    from adaptlab.server.cli import _timed_change  # the key resolution of --at
+    from adaptlab.server.cli import timed_change  # the key resolution of --at
 
     events: list[tuple[dict[str, Any], str]] = []
     for t, key, value, where in timed:
         try:
-            event = _timed_change(f"{t!r}:{key}={_yaml_value(value)}", lesson)
+            event = timed_change(f"{t!r}:{key}={_yaml_value(value)}", lesson)
         except (LessonError, ValueError) as exc:
             raise RunSetupError([f"{where}: {exc}"]) from None
         events.append((event, where))

@@ -67,7 +67,7 @@ def test_readme_lists_these_commands():
     for cmd in ("./scripts/start", "./scripts/test", "adaptlab serve", "adaptlab run",
                 "adaptlab check", "adaptlab studio", "adaptlab approx", "adaptlab schema",
                 "adaptlab class add", "adaptlab class list", "adaptlab grades",
-                "adaptlab replay", "adaptlab export", "adaptlab lessons init",
+                "adaptlab replay", "adaptlab export", "adaptlab lessons init", "adaptlab sweep",
                 # run by tests/test_wheel.py (build, install in a fresh venv, serve):
                 "python -m build", "pip install dist/adaptlab-*.whl"):
         assert cmd in readme, f"README no longer shows {cmd}; update this test"  # fmt: skip
