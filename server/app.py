@@ -56,6 +56,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.middleware.gzip import GZipMiddleware
 
 from adaptlab.server.assets import Assets
+from adaptlab.server.capacity import LabFullError
 from adaptlab.server.catalogue import LessonCatalog, LessonEntry, papers_with_lessons
 from adaptlab.server.classroom import Classroom
 from adaptlab.server.classroom import add_routes as add_classroom_routes
@@ -132,7 +133,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lessons = catalog.refresh()
         metrics.show_lessons([i for i, e in lessons.items() if e.lesson is not None])
         if settings.warm_up:
-            hub.warm_up(e.lesson for e in lessons.values() if e.lesson is not None)
+            hub.warm_up({i: e.lesson for i, e in lessons.items() if e.lesson is not None})
             if not settings.warm_up_in_background:
                 await asyncio.to_thread(hub.warmup.join)
         try:
@@ -353,6 +354,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             student = await classroom.context(websocket, entry)
             session = await hub.open(lesson_id, entry.lesson, student, client)
+        except LabFullError as exc:
+            metrics.connection_refused("lab_full")
+            await refuse("lab_full", str(exc), 1013, "the lab is full: try again in a minute")
+            return
         except ServerFullError as exc:
             metrics.connection_refused("server_full")
             await refuse("server_full", f"{exc}; try again in a minute", 1013,

@@ -112,6 +112,7 @@ REFUSED_CONNECTIONS: Final = (
     "unknown_lesson",
     "broken_lesson",
     "server_full",
+    "lab_full",
     "too_many_sessions",
     "cannot_start",  # building the lesson's runs failed
 )

@@ -41,6 +41,7 @@ ErrorCode = Literal[
     "unknown_lesson",  # /ws/{id} with no such lesson
     "broken_lesson",  # the lesson file does not load
     "server_full",  # Settings.max_sessions reached
+    "lab_full",  # one more session would slow the others (server/capacity.py)
     "too_many_sessions",  # this client address has Settings.max_sessions_per_client open
     "internal",  # the server failed while stepping the session (a bug); it is paused
     "unknown_task",  # check/hint/answer names a task the lesson does not have

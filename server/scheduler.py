@@ -46,6 +46,7 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
+from adaptlab.server.capacity import Capacity
 from adaptlab.server.database import AttemptRecord
 from adaptlab.server.exercise import Exercise, OpenedHint, StudentContext
 from adaptlab.server.grading import TruthCache, apply_variant
@@ -104,7 +105,11 @@ class Hub:
         self._build = build
         self.metrics = metrics if metrics is not None else Metrics()
         """Where sessions, ticks, frames and refusals are counted (server/metrics.py)."""
-        self.warmup = WarmUp(build)
+        self.capacity = Capacity(settings)
+        """Admission: each lesson's cost and whether one more session fits."""
+        self._opening: list[float] = []  # stepping reserved by sessions being opened
+        self.warmup = WarmUp(build, step_costs=self.capacity.start_up_step_costs,
+                             tick_s=1.0 / settings.frame_hz)  # fmt: skip
         """The first load of the compiled core at start (``warm_up``)."""
         self.sessions: dict[str, Session] = {}
         self.workers: list[Executor] = (
@@ -137,10 +142,11 @@ class Hub:
         if self.settings.autostart_scheduler and self._task is None:
             self._task = self._loop.create_task(self.run(), name="adaptlab-scheduler")
 
-    def warm_up(self, lessons: Iterable[Lesson]) -> None:
+    def warm_up(self, lessons: Mapping[str, Lesson]) -> None:
         """Compile and load the kernels of every system of ``lessons`` on a thread of its
         own (server/warmup.py), so the server answers meanwhile and no session compiles
-        on the event loop; failures only get logged."""
+        on the event loop, and measure each lesson's stepping for admission (by id);
+        failures only get logged."""
         self.warmup.start(lessons)
 
     def warming_up(self) -> list[str]:
@@ -170,7 +176,8 @@ class Hub:
     ) -> Session:
         """Create a session for ``lesson`` for ``client`` (its address): builds its runs on
         a worker (with the student's variant), queues hello, scene and a first frame.
-        Raises ServerFullError, TooManySessionsError, or what building the runs raises."""
+        Raises ServerFullError, TooManySessionsError, LabFullError (one more session
+        would slow the others: server/capacity.py), or what building the runs raises."""
         if len(self.sessions) >= self.settings.max_sessions:
             raise ServerFullError(f"the server has {len(self.sessions)} sessions, its limit")
         per_client = self.settings.max_sessions_per_client
@@ -180,6 +187,16 @@ class Hub:
                 f"this computer already has {mine} lessons open, the limit "
                 f"(ADAPTLAB_MAX_SESSIONS_PER_CLIENT); close one to open another"
             )
+        reserved = self.capacity.admit(lesson_id, self.sessions, self._opening)
+        self._opening.append(reserved)
+        try:
+            return await self._open(lesson_id, lesson, student, client)
+        finally:
+            self._opening.remove(reserved)
+
+    async def _open(
+        self, lesson_id: str, lesson: Lesson, student: StudentContext | None, client: str
+    ) -> Session:
         if self._loop is None:
             self.start()
         worker = self.workers[next(self._next_worker)]
@@ -380,6 +397,7 @@ class Hub:
             "realtime_share_min": min(self.recent_scale, default=1.0),
             "frame_hz": self.settings.frame_hz,
             "compiling": self.warmup.pending(),  # systems whose first load is not done
+            "capacity": self.capacity.status(self.sessions),
         }
 
 

@@ -73,6 +73,13 @@ class Settings(BaseSettings):
     )
 
     max_sessions: int = Field(200, ge=1, le=10_000, description="Concurrent websocket sessions.")
+    capacity: float = Field(
+        74.0, gt=0, le=100_000,
+        description="Student equivalents one server process admits (server/capacity.py: 1 "
+        "SE = one paper-000 session, 12 ms of CPU per second; 74 SE = 0.9 of a core). A "
+        "student past it, or past the tick budget, is told the lab is full; the others keep "
+        "real time.",
+    )  # fmt: skip
     max_sessions_per_client: int = Field(
         6,
         ge=0,

@@ -22,7 +22,7 @@ import asyncio
 import logging
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from adaptlab.server.lesson import Lesson
@@ -51,27 +51,34 @@ class WarmUp:
         self,
         build: Callable[[Any, list[str] | None], Mapping[str, Any]],
         announce: Callable[[str], None] | None = None,
+        step_costs: dict[str, float] | None = None,
+        tick_s: float = 1 / 30,
     ) -> None:
         self._build = build
+        self.tick_s = tick_s  # [s] simulated per tick at real time: the block measured
+        self.step_costs = step_costs if step_costs is not None else {}
+        """[s per simulated s] lesson id -> the stepping of its runs, measured once warm
+        (admission: server/capacity.py)."""
         self._announce = announce or (lambda line: print(line, flush=True))
         self._lock = threading.Lock()
         self._queue: list[str] = []  # systems not started, in the order they will be
-        self._lessons: dict[str, list[Lesson]] = {}
+        self._lessons: dict[str, list[tuple[str, Lesson]]] = {}
         self._ready: dict[str, threading.Event] = {}
         self._current: str | None = None
         self._current_since = 0.0
         self._thread: threading.Thread | None = None
 
-    def start(self, lessons: Iterable[Lesson]) -> None:
-        """Queue every system of ``lessons`` (in their order) and start the thread."""
+    def start(self, lessons: Mapping[str, Lesson]) -> None:
+        """Queue every system of ``lessons`` (id -> lesson, in their order) and start the
+        thread."""
         with self._lock:
-            for lesson in lessons:
+            for lesson_id, lesson in lessons.items():
                 system = lesson.experiment.system
                 if system not in self._ready:
                     self._ready[system] = threading.Event()
                     self._queue.append(system)
                     self._lessons[system] = []
-                self._lessons[system].append(lesson)
+                self._lessons[system].append((lesson_id, lesson))
             if not self._queue or self._thread is not None:
                 return
             self._thread = threading.Thread(target=self._run, name="adaptlab-warm-up",
@@ -128,13 +135,16 @@ class WarmUp:
                 system = self._current = self._queue.pop(0)
                 self._current_since = time.monotonic()
                 lessons = list(self._lessons[system])
-            for lesson in lessons:
+            for lesson_id, lesson in lessons:
                 try:
-                    for sim in self._build(lesson.experiment, None).values():
+                    sims = self._build(lesson.experiment, None)
+                    for sim in sims.values():
                         sim.step(2)
                         sim.body_poses()
+                    runs = [sims[n] for n in lesson.runs]
+                    self.step_costs[lesson_id] = _step_cost(runs, self.tick_s)
                 except Exception:
-                    log.exception("warm-up of lesson %r failed", lesson.title)
+                    log.exception("warm-up of lesson %r failed", lesson_id)
             took = time.monotonic() - self._current_since
             with self._lock:
                 self._current = None
@@ -153,6 +163,17 @@ class WarmUp:
     def join(self, timeout: float | None = None) -> None:
         if self._thread is not None:
             self._thread.join(timeout)
+
+
+def _step_cost(sims: list[Any], block_s: float, blocks: int = 5) -> float:
+    """[s per simulated s] wall time to step ``sims`` (a session's runs), compiled, in
+    blocks of ``block_s`` simulated seconds: one tick's worth, as a live session steps
+    (the per-call overhead counts, as it does live)."""
+    began = time.perf_counter()
+    for _ in range(blocks):
+        for sim in sims:
+            sim.step(max(1, round(block_s / sim.dt)))
+    return (time.perf_counter() - began) / (blocks * block_s)
 
 
 def _estimate(system: str | None) -> float:

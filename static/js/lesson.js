@@ -27,6 +27,7 @@ const stats = (window.adaptlab = {
   hints: [],
   diverged: null,
   preparing: null, // the last `preparing` message before the hello (a first start)
+  labFull: null, // the `lab_full` refusal, until a session starts
   restored: [], // the `restored` messages
   // points recorded per trail, {"/adaptlab/run/body": n}
   trailPoints: () => Object.fromEntries(viewer.trails.map((t) => [t.body, t.points.length])),
@@ -47,6 +48,10 @@ const banners = {
   diverged: $("[data-testid=diverged-banner]"),
 };
 const statusArea = $("[data-testid=status]");
+
+function capitalised(text) {
+  return text.charAt(0).toUpperCase() + text.slice(1);
+}
 
 function showStatus(text, kind = "info") {
   statusArea.textContent = text;
@@ -144,6 +149,7 @@ function onHello(msg) {
   stats.hellos += 1;
   stats.hello = msg;
   stats.preparing = null; // the page's usual status follows
+  stats.labFull = null;
   const lesson = msg.lesson ?? {};
   document.title = `${lesson.title ?? lessonId} — Adaptive Control Lab`;
   $("[data-role=title]").textContent = lesson.title ?? lessonId;
@@ -280,6 +286,13 @@ function onMessage(msg) {
       break;
     case "error":
       remember(stats.errors, msg);
+      if (msg.code === "lab_full") {
+        // The server is at capacity: it refused this session so the others keep
+        // real time. The connection retries by itself (onLost says when).
+        stats.labFull = msg;
+        showStatus(`${capitalised(msg.message)}.`, "error");
+        break;
+      }
       if (runs.onError(msg)) break;
       if (!tasks.onError(msg)) {
         const control = controls.onError(msg);
@@ -304,6 +317,11 @@ const connection = new LessonConnection(lessonSocketUrl(lessonId), {
   },
   onLost(delayMs) {
     stats.connected = false;
+    if (stats.labFull) {
+      showStatus(`${capitalised(stats.labFull.message)}. This page tries again in ` +
+        `${(delayMs / 1000).toFixed(0)} s by itself.`, "error");
+      return;
+    }
     banners.connection.hidden = false;
     showStatus("Not connected: changes cannot be sent until the connection is back.", "error");
     banners.connection.querySelector("[data-role=detail]").textContent =

@@ -137,7 +137,7 @@ def test_readyz_waits_for_the_warm_up_of_every_worker(tmp_path: Path) -> None:
         readiness = Readiness(hub, database)
         readiness.migration_error = None
         hub.start()
-        hub.warm_up([load_lesson(FIXTURE_LESSON)])
+        hub.warm_up({LESSON_ID: load_lesson(FIXTURE_LESSON)})
         before = await readiness.waiting_for()
         gate.set()
         deadline = time.monotonic() + 30

@@ -27,8 +27,8 @@ def gated_build(gates: dict[str, threading.Event], order: list[str]):
 
 
 def test_systems_load_in_order_a_waiting_page_jumps_the_queue_and_progress_is_printed():
-    lessons = [load_lesson(LESSONS / f"{name}.yaml")
-               for name in ("p000_step", "p002_step", "p004_push", "p000_pid")]  # fmt: skip
+    lessons = {name: load_lesson(LESSONS / f"{name}.yaml")
+               for name in ("p000_step", "p002_step", "p004_push", "p000_pid")}  # fmt: skip
     gates = {s: threading.Event() for s in ("two_link_arm", "flexible_link", "mobile_manipulator")}
     order: list[str] = []
     lines: list[str] = []
@@ -58,6 +58,11 @@ def test_systems_load_in_order_a_waiting_page_jumps_the_queue_and_progress_is_pr
     # Both p000 lessons were warmed before two_link_arm counted as ready (one entry).
     assert [line.split(":")[2].split()[0] for line in lines[:3]] == order
     assert lines[-1].startswith("adaptlab: simulation core ready (")
+    # Each lesson's stepping was measured for admission (server/capacity.py): the
+    # mobile manipulator costs more per simulated second than the two-link arm.
+    costs = warmup.step_costs
+    assert set(costs) == set(lessons) and all(cost > 0 for cost in costs.values())
+    assert costs["p004_push"] > 2 * costs["p000_step"]
 
 
 def test_a_lesson_that_fails_to_warm_up_does_not_hold_its_system_back():
@@ -67,6 +72,6 @@ def test_a_lesson_that_fails_to_warm_up_does_not_hold_its_system_back():
         raise RuntimeError("a kernel that does not compile")
 
     warmup = WarmUp(failing, announce=lambda line: None)
-    warmup.start([lesson])
+    warmup.start({"p000_step": lesson})
     warmup.join(30)
     assert warmup.is_ready("two_link_arm") and warmup.pending() == []
