@@ -21,6 +21,7 @@ first and last measured frame; the server slows all sessions alike when overload
 Loopback only, bounded: it stops by itself after ``--seconds`` (+ start-up).
 
     python bench/load.py --clients 100 --seconds 20
+    python bench/load.py --all       # every bundled lesson; writes docs/capacity.md
 """
 
 from __future__ import annotations
@@ -348,8 +349,12 @@ _FRAME_T = re.compile(r'"t":(-?[0-9.eE+-]+)')
 
 
 def summarize(stats: list[ClientStats], seconds: float) -> dict[str, Any]:
+    """Figures over the *admitted* clients (those that got frames); a client the server
+    turned away (``lab_full``: server/capacity.py) is counted in ``refused``."""
+    refused = sum("lab_full" in s.errors for s in stats)
+    admitted = [s for s in stats if s.frame_times]
     fps, gaps, latencies, first, sim_speed = [], [], [], [], []
-    for s in stats:
+    for s in admitted:
         if len(s.sim_clock) == 2 and s.sim_clock[1][0] > s.sim_clock[0][0]:
             (w0, t0), (w1, t1) = s.sim_clock
             sim_speed.append((t1 - t0) / (w1 - w0))
@@ -359,12 +364,14 @@ def summarize(stats: list[ClientStats], seconds: float) -> dict[str, Any]:
         latencies.extend(1000 * x for x in s.latencies)
         if s.first_frame_s is not None:
             first.append(1000 * s.first_frame_s)
-    frames = sum(len(s.frame_times) for s in stats)
+    frames = sum(len(s.frame_times) for s in admitted)
     errors: dict[str, int] = {}
     for s in stats:
         for e in s.errors:
             errors[e] = errors.get(e, 0) + 1
     return {
+        "admitted": len(admitted),
+        "refused": refused,
         "fps_min": round(min(fps), 2) if fps else 0.0,
         "fps_median": round(statistics.median(fps), 2) if fps else 0.0,
         "gap_ms_p50": round(percentile(gaps, 50), 2),
@@ -375,7 +382,7 @@ def summarize(stats: list[ClientStats], seconds: float) -> dict[str, Any]:
         "latency_samples": len(latencies),
         "first_frame_ms_median": round(statistics.median(first), 1) if first else None,
         "first_frame_ms_max": round(max(first), 1) if first else None,
-        "frame_bytes_mean": round(sum(s.frame_bytes for s in stats) / max(1, frames)),
+        "frame_bytes_mean": round(sum(s.frame_bytes for s in admitted) / max(1, frames)),
         "client_errors": errors,
         "sim_speed_min": round(min(sim_speed), 3) if sim_speed else 0.0,
         "sim_speed_median": round(statistics.median(sim_speed), 3) if sim_speed else 0.0,
@@ -387,6 +394,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--clients", type=int, default=100)
     parser.add_argument("--seconds", type=float, default=20.0, help="measured window [s]")
     parser.add_argument("--lesson", default=None, help="lesson id (default: heaviest of 000)")
+    parser.add_argument("--all", action="store_true",
+                        help="every bundled lesson in turn (a server each); writes --table")
+    parser.add_argument("--table", type=Path, default=REPO / "docs" / "capacity.md",
+                        help="the Markdown table --all writes")  # fmt: skip
     parser.add_argument("--set-every", type=float, default=1.0, help="control change period [s]")
     parser.add_argument("--ramp", type=float, default=3.0, help="connect clients over [s]")
     parser.add_argument("--warm", type=float, default=2.0, help="settle before measuring [s]")
@@ -403,7 +414,67 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not (1 <= args.clients <= 1000 and 0 < args.seconds <= 600):
         parser.error("--clients must be 1..1000 and --seconds 0..600")
+    if not args.all:
+        print(json.dumps(run_one(args, args.lesson), indent=2))
+        return 0
+    reports = []
+    for lesson_id in sorted(p.stem for p in (REPO / "lessons").glob("*.yaml")):
+        report = run_one(args, lesson_id)
+        print(json.dumps({k: report[k] for k in TABLE_COLUMNS}), flush=True)
+        reports.append(report)
+    args.table.write_text(capacity_table(reports, args))
+    print(f"wrote {args.table}", file=sys.stderr)
+    return 0
 
+
+TABLE_COLUMNS = ("lesson", "admitted", "refused", "fps_min", "gap_ms_p99", "latency_ms_p95",
+                 "server_cpu_cores", "server_rss_mib", "sim_speed_min")  # fmt: skip
+
+
+def capacity_table(reports: list[dict[str, Any]], args: argparse.Namespace) -> str:
+    """docs/capacity.md: one row per lesson, the targets, and how it was measured."""
+    head = ["lesson", "admitted", "turned away", "fps min", "gap p99 [ms]",
+            "latency p95 [ms]", "CPU [cores]", "RSS [MiB]", "sim speed min",
+            "targets met"]  # fmt: skip
+    rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in reports:
+        missed = [name for name, ok in r["targets_met"].items() if not ok]
+        rows.append("| " + " | ".join([
+            f"`{r['lesson']}`", str(r["admitted"]), str(r["refused"]), f"{r['fps_min']:.1f}",
+            f"{r['gap_ms_p99']:.0f}", f"{r['latency_ms_p95']:.0f}",
+            f"{r['server_cpu_cores']:.2f}", f"{r['server_rss_mib']:.0f}",
+            f"{r['sim_speed_min']:.2f}", "all" if not missed else "missed: " + ", ".join(missed),
+        ]) + " |")  # fmt: skip
+    return CAPACITY_DOC.format(
+        clients=args.clients, seconds=args.seconds, workers=args.workers,
+        cores=os.cpu_count(), date=time.strftime("%Y-%m-%d"), table="\n".join(rows),
+    )  # fmt: skip
+
+
+CAPACITY_DOC = """# Capacity: a class of {clients} on every bundled lesson
+
+Written by `python bench/load.py --all --clients {clients} --seconds {seconds:g}` on
+{date}: for each bundled lesson in turn, a fresh server ({workers} workers, the
+Dockerfile's setting) on a {cores}-core machine, {clients} simulated students connecting
+over 3 s from their own loopback addresses, each changing a control about once a
+second, measured over {seconds:g} s. Figures are over the students the server admitted;
+the others were told the lab is full (server/capacity.py), so that the admitted keep
+real time instead of the whole class slowing down.
+
+Targets: every admitted student >= 29 frames/s and >= 0.95x real time, p99 frame gap
+<= 80 ms, control-to-visible latency p95 <= 50 ms, server CPU <= 1.6 cores, and all
+{clients} admitted. The machine is shared and noisy: figures move by ~10% between runs.
+
+{table}
+
+A lesson that turns students away costs more per session than 1/{clients} of the server:
+its cost in student equivalents is in `/api/status` (`capacity.lesson_se`).
+"""
+
+
+def run_one(args: argparse.Namespace, lesson_id: str | None) -> dict[str, Any]:
+    """One server, ``args.clients`` students on ``lesson_id`` (None: the heaviest
+    paper-000 lesson): the report."""
     port = args.port or free_port()
     base, ws_base = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}"
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -426,11 +497,10 @@ def main(argv: list[str] | None = None) -> int:
         wait_until_up(base, server)
         lesson = (
             heaviest_lesson(base)
-            if args.lesson is None
-            else httpx.get(f"{base}/api/lessons/{args.lesson}", timeout=30).json()
+            if lesson_id is None
+            else httpx.get(f"{base}/api/lessons/{lesson_id}", timeout=30).json()
         )
         weight = page_weight(base, lesson["id"])
-        time.sleep(1.0)  # let the start-up warm-up of the compiled core finish
         cpu_box: dict[str, float] = {}
 
         async def measured() -> tuple[list[ClientStats], float, float]:
@@ -475,6 +545,7 @@ def main(argv: list[str] | None = None) -> int:
             (own.user + own.system) / max(1e-9, time.perf_counter() - _T0), 3
         )
         targets = {
+            "all_admitted": report["admitted"] == args.clients,
             "fps_min>=29": report["fps_min"] >= 29,
             "gap_p99<=80ms": report["gap_ms_p99"] <= 80,
             "latency_p95<=50ms": report["latency_ms_p95"] <= 50,
@@ -483,8 +554,7 @@ def main(argv: list[str] | None = None) -> int:
             "sim_speed_min>=0.95": report["sim_speed_min"] >= 0.95,
         }
         report["targets_met"] = targets
-        print(json.dumps(report, indent=2))
-        return 0
+        return report
     finally:
         server.terminate()
         try:
