@@ -10,7 +10,14 @@ session is refused ("the lab is full") when admitting it would push either
 2. the whole CPU of all open sessions past ``capacity`` student equivalents,
 
 while the sessions already open keep real time. Paused sessions count too: their
-student will press Play.
+student will press Play. Those are predictions from each session's cost; what the
+process measures overrules them (a machine shared with other programs, a lesson whose
+frames cost more than :data:`FRAME_COST_S`): a newcomer is also refused while
+
+3. the scheduler has granted some session less than :data:`REALTIME_FLOOR` of real time
+   within the last second (the class is being slowed down already), or
+4. the CPU the server's event loop used over the last seconds (``Hub.cpu_share``), plus
+   one more session's share of it, exceeds ``capacity``.
 
 Costs are in *student equivalents* (SE): 1 SE = :data:`STUDENT_EQUIVALENT_S` of CPU per
 second, what one paper-000 session (p000_jump_nodes) costs in all, measured with
@@ -41,6 +48,11 @@ above minus its stepping (about 3 ms/s), over 30 frames per second."""
 UNKNOWN_STEP_COST_S = 0.02
 """[CPU s per simulated s] the stepping of a lesson never measured (a guess between the
 bundled lessons' 2 and 50 ms)."""
+
+
+REALTIME_FLOOR = 0.98
+"""The least share of real time granted in the last second (``Hub.recent_scale``) below
+which nobody more is admitted."""
 
 
 class LabFullError(RuntimeError):
@@ -85,18 +97,34 @@ class Capacity:
 
     # -- admission --------------------------------------------------------------------------
     def admit(
-        self, lesson_id: str, sessions: Mapping[str, Session], opening: list[float]
+        self,
+        lesson_id: str,
+        sessions: Mapping[str, Session],
+        opening: list[float],
+        realtime_share: float = 1.0,
+        cpu_share: float | None = None,
     ) -> float:
         """The stepping cost [s/s] a new session of ``lesson_id`` reserves; raises
         LabFullError if it does not fit beside ``sessions`` and the sessions being opened
-        right now (``opening``: their reserved stepping costs)."""
+        right now (``opening``: their reserved stepping costs), given the least share of
+        real time granted in the last second and the CPU [cores] the process measured
+        (None: not yet)."""
         open_ = list(sessions.values())
+        students = len(open_) + len(opening)
         new = self.step_cost(lesson_id, open_)
+        if not self.settings.admission:
+            return new
         steps = [self.session_step_cost(s, open_) for s in open_] + opening + [new]
         stepping = sum(steps)
         total_se = (stepping + len(steps) * self.frame_cost()) / STUDENT_EQUIVALENT_S
         if stepping > self.settings.tick_budget or total_se > self.capacity_se():
-            raise LabFullError(len(open_) + len(opening))
+            raise LabFullError(students)
+        if students and realtime_share < REALTIME_FLOOR:
+            raise LabFullError(students)
+        if students and cpu_share is not None:
+            each = max(cpu_share / students, new + self.frame_cost())
+            if (cpu_share + each) / STUDENT_EQUIVALENT_S > self.capacity_se():
+                raise LabFullError(students)
         return new
 
     def status(self, sessions: Mapping[str, Session]) -> dict[str, Any]:

@@ -87,6 +87,10 @@ class InlineExecutor(Executor):
         return future
 
 
+CPU_WINDOW_S = 2.0
+"""[s] the window over which the process's CPU use is measured for admission."""
+
+
 class ServerFullError(RuntimeError):
     """Settings.max_sessions sessions are open."""
 
@@ -127,6 +131,10 @@ class Hub:
         self.last_tick_s = 0.0  # wall time the last tick took [s]
         self.recent_scale: deque[float] = deque(maxlen=600)  # least share granted per tick
         self.recent_ticks_s: deque[float] = deque(maxlen=600)  # busy ticks only
+        # (monotonic, loop thread's CPU) [s] at each tick of the last CPU_WINDOW_S
+        self.cpu_clock: deque[tuple[float, float]] = deque(
+            maxlen=max(2, round(CPU_WINDOW_S * settings.frame_hz))
+        )
         self._client_limits: dict[str, RateLimiter] = {}  # client address -> its messages
         # Predict truths: headless runs, one at a time, beside the live sessions.
         self.truths = TruthCache()
@@ -187,7 +195,9 @@ class Hub:
                 f"this computer already has {mine} lessons open, the limit "
                 f"(ADAPTLAB_MAX_SESSIONS_PER_CLIENT); close one to open another"
             )
-        reserved = self.capacity.admit(lesson_id, self.sessions, self._opening)
+        recent = list(itertools.islice(reversed(self.recent_scale), int(self.settings.frame_hz)))
+        reserved = self.capacity.admit(lesson_id, self.sessions, self._opening,
+                                       min(recent, default=1.0), self.cpu_share())  # fmt: skip
         self._opening.append(reserved)
         try:
             return await self._open(lesson_id, lesson, student, client)
@@ -379,10 +389,20 @@ class Hub:
                 await self.tick()
             except Exception:
                 log.exception("scheduler tick failed")
+            self.cpu_clock.append((time.monotonic(), time.thread_time()))
             delay = deadline - time.monotonic()
             if delay < -period:
                 deadline = time.monotonic()  # fell behind: skip ticks, do not burst
             await asyncio.sleep(max(0.0, delay))
+
+    def cpu_share(self) -> float | None:
+        """[cores] the CPU the event loop's thread used over the last ``CPU_WINDOW_S``:
+        the stepping (with sim_threads = 0), the frames, the sending and HTTP all happen
+        there, so 1.0 is a saturated process; None before half a second was measured."""
+        if len(self.cpu_clock) < 2:
+            return None
+        (wall0, cpu0), (wall1, cpu1) = self.cpu_clock[0], self.cpu_clock[-1]
+        return (cpu1 - cpu0) / (wall1 - wall0) if wall1 - wall0 >= 0.5 else None
 
     def status(self) -> dict[str, Any]:
         """Load figures for /api/status."""
@@ -398,6 +418,7 @@ class Hub:
             "frame_hz": self.settings.frame_hz,
             "compiling": self.warmup.pending(),  # systems whose first load is not done
             "capacity": self.capacity.status(self.sessions),
+            "cpu_cores": self.cpu_share(),  # measured over the last CPU_WINDOW_S
         }
 
 

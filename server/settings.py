@@ -80,6 +80,11 @@ class Settings(BaseSettings):
         "student past it, or past the tick budget, is told the lab is full; the others keep "
         "real time.",
     )  # fmt: skip
+    admission: bool = Field(
+        True, description="Turn newcomers away when the lab is full (capacity). False: admit "
+        "up to max_sessions whatever the load, and every session slows down together (a "
+        "test of other limits, a benchmark of overload).",
+    )  # fmt: skip
     max_sessions_per_client: int = Field(
         6,
         ge=0,

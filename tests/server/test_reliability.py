@@ -56,6 +56,9 @@ def server(tmp_path_factory) -> Iterator[tuple[str, int]]:
         "ADAPTLAB_WORKERS": "1",
         "ADAPTLAB_MAX_SEND_STALL_S": "3",
         "ADAPTLAB_MAX_SESSIONS": "300",
+        # Per-client limits under floods: the server's total load (a flood of 40 clients
+        # fills a 2-core machine) is admission's, tested in test_capacity.py.
+        "ADAPTLAB_ADMISSION": "false",
     }
     log = tmp_path_factory.mktemp("log") / "server.log"
     with open(log, "wb") as out:
